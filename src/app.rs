@@ -1,0 +1,86 @@
+//! Batch running for the command line and the tests: resolve scenarios, run them in parallel
+//! (each run is independent and deterministic, so the outputs do not depend on the order or the
+//! number of threads), write their outputs, and collect the summary.
+
+use std::path::Path;
+
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+
+use crate::error::Result;
+use crate::report::{self, SummaryRow};
+use crate::scenario::Scenario;
+use crate::sim::RunOutput;
+
+/// Options of a batch run.
+#[derive(Clone, Debug)]
+pub struct BatchOptions {
+    /// Show progress bars (on stderr; indicatif hides them when stderr is not a terminal).
+    pub progress: bool,
+    /// Override every scenario's `output.plots`: `Some(false)` writes no plots.
+    pub plots: Option<bool>,
+}
+
+/// The result of one run in a batch.
+pub struct BatchItem {
+    pub row: SummaryRow,
+    pub output: RunOutput,
+    /// Human-readable notes (barrier escapes, early stops).
+    pub notes: Vec<String>,
+}
+
+/// Runs `scenarios` in parallel and writes each into `<out>/<name>/`.
+pub fn run_batch(scenarios: &[Scenario], out: &Path, opts: &BatchOptions) -> Result<Vec<BatchItem>> {
+    let multi = MultiProgress::with_draw_target(if opts.progress { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() });
+    let style = ProgressStyle::with_template("{prefix:>24} [{bar:30}] {percent:>3}% {elapsed_precise} eta {eta}")
+        .expect("valid template")
+        .progress_chars("=> ");
+    let width = scenarios.iter().map(|s| s.spec.name.len()).max().unwrap_or(0);
+    scenarios
+        .par_iter()
+        .map(|sc| {
+            let bar = multi.add(ProgressBar::new(sc.sim.ticks));
+            bar.set_style(style.clone());
+            bar.set_prefix(format!("{:width$}", sc.spec.name));
+            let output = sc.run(&mut |k| bar.set_position(k))?;
+            bar.finish();
+            let plant = sc.plant_name();
+            let dir = report::run_dir(out, sc, None);
+            let plots = opts.plots.unwrap_or(sc.spec.output.plots);
+            report::write_run(&dir, sc, plant, &output, plots)?;
+            Ok(item(sc, plant, output))
+        })
+        .collect()
+}
+
+fn item(sc: &Scenario, plant: &str, output: RunOutput) -> BatchItem {
+    let mut notes = Vec::new();
+    if let Some(e) = output.first_escape {
+        notes.push(format!(
+            "{} ({plant}): barrier escape: {} escape(s); the first at t = {:.6} s, where |s{}| reached {:.3} of ε{} (policy: {:?}; see DESIGN §3 and the README)",
+            sc.spec.name,
+            output.metrics.barrier_escapes,
+            e.t,
+            e.which,
+            e.ratio,
+            e.which,
+            sc.spec.barrier.on_escape
+        ));
+    }
+    if let Some(err) = &output.stopped {
+        notes.push(format!("{} ({plant}): run stopped early: {err}; outputs cover the run up to then", sc.spec.name));
+    }
+    let status = match (&output.stopped, output.metrics.barrier_escapes) {
+        (Some(_), _) => "stopped".to_string(),
+        (None, 0) => "ok".to_string(),
+        (None, _) => "escaped".to_string(),
+    };
+    let row = SummaryRow {
+        scenario: sc.spec.name.clone(),
+        plant: plant.to_string(),
+        controller: sc.controller().map(|c| c.name().to_string()).unwrap_or_default(),
+        metrics: output.metrics.clone(),
+        status,
+    };
+    BatchItem { row, output, notes }
+}

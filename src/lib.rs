@@ -1,0 +1,27 @@
+//! flexarm: a physics-engine-backed benchmark suite for flexible-joint robot control.
+//!
+//! The Quanser SRV02 rotary flexible joint (described once, in `urdf/srv02_rotflex.urdf`), the
+//! barrier-function integral sliding mode controller with its sliding mode differentiator from
+//! the paper in `shared/paper.txt`, the paper's scenarios, and the metrics and reports to judge
+//! them. Layout (Drake-style separation of plant, controller and simulator):
+//! - [`model`]: immutable descriptions (parameters, URDF loading, derived coefficients);
+//! - [`plant`]: the [`plant::Plant`] trait and its implementations;
+//! - [`control`]: the [`control::Controller`] trait and the control laws;
+//! - [`reference`]: reference trajectories with analytic derivatives;
+//! - [`sim`]: the closed loop (sampled or continuous coupling), with its timing documented;
+//! - [`metrics`]: every metric defined once, accumulated every tick;
+//! - [`scenario`]: TOML scenarios → runtime objects;
+//! - [`report`]: CSV, JSON, plots, summary tables, atomic file writes.
+
+pub mod app;
+pub mod control;
+pub mod error;
+pub mod metrics;
+pub mod model;
+pub mod plant;
+pub mod reference;
+pub mod report;
+pub mod scenario;
+pub mod sim;
+
+pub use error::{Error, Result};

@@ -1,0 +1,277 @@
+//! Performance metrics, each defined once and accumulated at every controller tick (so a spike
+//! between recorded samples is not missed). Angles are reported in degrees, as in the paper.
+//!
+//! Definitions, for tick samples (t_k, e1_k, α_k, Vm_k), k = 0..N, t_N = T_end:
+//! - `max_abs_e1_deg` = max_k |e1_k|; `max_abs_e1_deg_after_<a>s` the same over t_k ≥ a
+//!   (a = [`MetricsConfig::e1_after`], default 0.5 s, written `0p5`);
+//! - `rms_e1_deg` = sqrt(∫ e1² dt / T_end);  `iae_e1` = ∫ |e1| dt (deg s);
+//!   `ise_e1` = ∫ e1² dt (deg² s);  `itae_e1` = ∫ t |e1| dt (deg s²); integrals by the
+//!   trapezoidal rule over the ticks;
+//! - `max_abs_alpha_deg`, `max_abs_alpha_deg_after_<b>s` (b = [`MetricsConfig::alpha_after`],
+//!   default 1 s) for the deflection α = y − θ;
+//! - `max_abs_vm` (V); `vm_total_variation_per_s` = Σ_k |Vm_k − Vm_{k−1}| / T_end (V/s, a
+//!   chattering index: a smooth signal's is its mean |V̇m|); `vm_energy` = ∫ Vm² dt (V² s);
+//! - `max_abs_s1_ratio`, `max_abs_s2_ratio` = max_k |s_i|/ε_i for barrier controllers, null
+//!   otherwise;
+//! - `barrier_escapes`: the number of times a sliding variable entered |s| ≥ ε, checked at
+//!   every evaluation of the law (RK4 stages included); `first_barrier_escape_s` the time of the
+//!   first (null if none).
+
+use serde::{Deserialize, Serialize};
+
+/// Thresholds of the metrics that exclude the initial transient.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MetricsConfig {
+    /// Start (s) of the window of `max_abs_e1_deg_after_*`.
+    pub e1_after: f64,
+    /// Start (s) of the window of `max_abs_alpha_deg_after_*`.
+    pub alpha_after: f64,
+}
+
+impl Default for MetricsConfig {
+    /// 0.5 s and 1 s: after the smoothed references' onset transient (Tr = 1 s) has passed its
+    /// steepest part, as the paper's zoomed figures do.
+    fn default() -> Self {
+        MetricsConfig { e1_after: 0.5, alpha_after: 1.0 }
+    }
+}
+
+/// Formats a threshold for a metric's key: 0.5 → `0p5`, 1 → `1`.
+fn key_seconds(v: f64) -> String {
+    let s = format!("{v}");
+    s.replace('.', "p").replace('-', "m")
+}
+
+/// The accumulated metrics of one run (see the module doc for the definitions).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Metrics {
+    pub config: MetricsConfig,
+    pub max_abs_e1_deg: f64,
+    pub max_abs_e1_deg_after: f64,
+    pub rms_e1_deg: f64,
+    pub iae_e1: f64,
+    pub ise_e1: f64,
+    pub itae_e1: f64,
+    pub max_abs_alpha_deg: f64,
+    pub max_abs_alpha_deg_after: f64,
+    pub max_abs_vm: f64,
+    pub vm_total_variation_per_s: f64,
+    pub vm_energy: f64,
+    pub max_abs_s1_ratio: Option<f64>,
+    pub max_abs_s2_ratio: Option<f64>,
+    pub barrier_escapes: u64,
+    pub first_barrier_escape_s: Option<f64>,
+    /// Simulated time covered, s.
+    pub duration: f64,
+}
+
+impl Metrics {
+    /// Key/value pairs in the order of `metrics.json` (null for absent values).
+    pub fn entries(&self) -> Vec<(String, serde_json::Value)> {
+        use serde_json::Value;
+        let num = |v: f64| serde_json::Number::from_f64(v).map_or(Value::Null, Value::Number);
+        let opt = |v: Option<f64>| v.map_or(Value::Null, num);
+        vec![
+            ("max_abs_e1_deg".into(), num(self.max_abs_e1_deg)),
+            (format!("max_abs_e1_deg_after_{}s", key_seconds(self.config.e1_after)), num(self.max_abs_e1_deg_after)),
+            ("rms_e1_deg".into(), num(self.rms_e1_deg)),
+            ("iae_e1".into(), num(self.iae_e1)),
+            ("ise_e1".into(), num(self.ise_e1)),
+            ("itae_e1".into(), num(self.itae_e1)),
+            ("max_abs_alpha_deg".into(), num(self.max_abs_alpha_deg)),
+            (format!("max_abs_alpha_deg_after_{}s", key_seconds(self.config.alpha_after)), num(self.max_abs_alpha_deg_after)),
+            ("max_abs_vm".into(), num(self.max_abs_vm)),
+            ("vm_total_variation_per_s".into(), num(self.vm_total_variation_per_s)),
+            ("vm_energy".into(), num(self.vm_energy)),
+            ("max_abs_s1_ratio".into(), opt(self.max_abs_s1_ratio)),
+            ("max_abs_s2_ratio".into(), opt(self.max_abs_s2_ratio)),
+            ("barrier_escapes".into(), Value::from(self.barrier_escapes)),
+            ("first_barrier_escape_s".into(), opt(self.first_barrier_escape_s)),
+            ("duration_s".into(), num(self.duration)),
+        ]
+    }
+
+    /// `metrics.json`'s text: one object, keys in [`Metrics::entries`] order.
+    pub fn to_json(&self) -> String {
+        let map: serde_json::Map<String, serde_json::Value> = self.entries().into_iter().collect();
+        serde_json::to_string_pretty(&serde_json::Value::Object(map)).expect("a JSON map serialises") + "\n"
+    }
+}
+
+/// Running accumulator of [`Metrics`], fed once per tick. No allocation.
+#[derive(Clone, Debug)]
+pub struct MetricsAcc {
+    config: MetricsConfig,
+    prev: Option<(f64, f64, f64)>, // (t, |e1|, vm)
+    t0: f64,
+    t_last: f64,
+    max_e1: f64,
+    max_e1_after: f64,
+    iae: f64,
+    ise: f64,
+    itae: f64,
+    max_alpha: f64,
+    max_alpha_after: f64,
+    max_vm: f64,
+    tv_vm: f64,
+    energy_vm: f64,
+    max_s: Option<[f64; 2]>,
+    escapes: u64,
+    first_escape: Option<f64>,
+}
+
+impl MetricsAcc {
+    /// `with_surfaces`: whether s-ratios will be given (barrier controllers).
+    pub fn new(config: MetricsConfig, with_surfaces: bool) -> Self {
+        MetricsAcc {
+            config,
+            prev: None,
+            t0: 0.0,
+            t_last: 0.0,
+            max_e1: 0.0,
+            max_e1_after: 0.0,
+            iae: 0.0,
+            ise: 0.0,
+            itae: 0.0,
+            max_alpha: 0.0,
+            max_alpha_after: 0.0,
+            max_vm: 0.0,
+            tv_vm: 0.0,
+            energy_vm: 0.0,
+            max_s: with_surfaces.then_some([0.0; 2]),
+            escapes: 0,
+            first_escape: None,
+        }
+    }
+
+    /// One tick: time t (s), tip error e1 (rad), deflection α (rad), applied voltage (V) and
+    /// the sliding variables' ratios |s_i|/ε_i.
+    #[inline]
+    pub fn push(&mut self, t: f64, e1: f64, alpha: f64, vm: f64, s_ratio: [f64; 2]) {
+        let e = e1.abs().to_degrees();
+        let a = alpha.abs().to_degrees();
+        self.max_e1 = self.max_e1.max(e);
+        if t >= self.config.e1_after {
+            self.max_e1_after = self.max_e1_after.max(e);
+        }
+        self.max_alpha = self.max_alpha.max(a);
+        if t >= self.config.alpha_after {
+            self.max_alpha_after = self.max_alpha_after.max(a);
+        }
+        self.max_vm = self.max_vm.max(vm.abs());
+        if let Some(m) = self.max_s.as_mut() {
+            m[0] = m[0].max(s_ratio[0].abs());
+            m[1] = m[1].max(s_ratio[1].abs());
+        }
+        match self.prev {
+            None => self.t0 = t,
+            Some((tp, ep, vp)) => {
+                let dt = t - tp;
+                self.iae += 0.5 * dt * (ep + e);
+                self.ise += 0.5 * dt * (ep * ep + e * e);
+                self.itae += 0.5 * dt * (tp * ep + t * e);
+                self.tv_vm += (vm - vp).abs();
+                self.energy_vm += 0.5 * dt * (vp * vp + vm * vm);
+            }
+        }
+        self.prev = Some((t, e, vm));
+        self.t_last = t;
+    }
+
+    /// Records a barrier escape (an evaluation entering |s| ≥ ε) at time t.
+    #[inline]
+    pub fn escape(&mut self, t: f64) {
+        self.escapes += 1;
+        if self.first_escape.is_none() {
+            self.first_escape = Some(t);
+        }
+    }
+
+    pub fn finish(&self) -> Metrics {
+        let duration = self.t_last - self.t0;
+        let per_s = |v: f64| if duration > 0.0 { v / duration } else { 0.0 };
+        Metrics {
+            config: self.config,
+            max_abs_e1_deg: self.max_e1,
+            max_abs_e1_deg_after: self.max_e1_after,
+            rms_e1_deg: per_s(self.ise).sqrt(),
+            iae_e1: self.iae,
+            ise_e1: self.ise,
+            itae_e1: self.itae,
+            max_abs_alpha_deg: self.max_alpha,
+            max_abs_alpha_deg_after: self.max_alpha_after,
+            max_abs_vm: self.max_vm,
+            vm_total_variation_per_s: per_s(self.tv_vm),
+            vm_energy: self.energy_vm,
+            max_abs_s1_ratio: self.max_s.map(|m| m[0]),
+            max_abs_s2_ratio: self.max_s.map(|m| m[1]),
+            barrier_escapes: self.escapes,
+            first_barrier_escape_s: self.first_escape,
+            duration,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    /// Feeds e1 = A sin(2π t) (degrees given as radians), α = e1/2, Vm = V cos(2π t) over
+    /// exactly one second at n ticks and checks each metric against its closed form:
+    /// ∫|sin| = 2/π, ∫sin² = ½, ∫ t|sin(2πt)| dt = 1/π, total variation of cos over a period
+    /// = 4, ∫cos² = ½. Tolerance 1e-5 relative: the trapezoidal rule's error on these smooth
+    /// (or kink-at-sample) integrands at n = 20 000 is ~(2π/n)² ≈ 1e-7.
+    #[test]
+    fn metrics_on_sine_have_closed_forms() {
+        let (a_deg, v) = (2.0f64, 3.0f64);
+        let n = 20_000;
+        let mut acc = MetricsAcc::new(MetricsConfig { e1_after: 0.5, alpha_after: 0.9 }, true);
+        for k in 0..=n {
+            let t = k as f64 / n as f64;
+            let e1 = a_deg.to_radians() * (2.0 * PI * t).sin();
+            acc.push(t, e1, 0.5 * e1, v * (2.0 * PI * t).cos(), [0.1 * t, -0.2 * t]);
+        }
+        let m = acc.finish();
+        let close = |got: f64, want: f64, what: &str| assert!(((got - want) / want).abs() < 1e-5, "{what}: {got} vs {want}");
+        close(m.max_abs_e1_deg, a_deg, "max e1");
+        close(m.max_abs_e1_deg_after, a_deg, "max e1 after 0.5 s (the trough at 0.75 s)");
+        close(m.iae_e1, a_deg * 2.0 / PI, "IAE");
+        close(m.ise_e1, a_deg * a_deg / 2.0, "ISE");
+        close(m.rms_e1_deg, a_deg / 2f64.sqrt(), "RMS");
+        close(m.itae_e1, a_deg / PI, "ITAE");
+        close(m.max_abs_alpha_deg, a_deg / 2.0, "max alpha");
+        // After 0.9 s, |sin(2πt)| peaks at t = 0.9: sin(1.8π) = −0.5878.
+        close(m.max_abs_alpha_deg_after, a_deg / 2.0 * (1.8 * PI).sin().abs(), "max alpha after 0.9 s");
+        close(m.max_abs_vm, v, "max Vm");
+        close(m.vm_total_variation_per_s, 4.0 * v, "TV");
+        close(m.vm_energy, v * v / 2.0, "Vm energy");
+        close(m.max_abs_s1_ratio.unwrap(), 0.1, "s1 ratio");
+        close(m.max_abs_s2_ratio.unwrap(), 0.2, "s2 ratio");
+        assert_eq!((m.barrier_escapes, m.first_barrier_escape_s), (0, None));
+    }
+
+    /// The maximum is taken at every tick, so a one-tick spike is caught, and escapes keep the
+    /// time of the first.
+    #[test]
+    fn spike_and_escapes_are_caught() {
+        let mut acc = MetricsAcc::new(MetricsConfig::default(), false);
+        for k in 0..1000 {
+            let t = k as f64 * 1e-3;
+            let e = if k == 777 { 0.1 } else { 0.0 };
+            acc.push(t, e, 0.0, 0.0, [0.0; 2]);
+            if k == 300 || k == 600 {
+                acc.escape(t);
+            }
+        }
+        let m = acc.finish();
+        assert!((m.max_abs_e1_deg - 0.1f64.to_degrees()).abs() < 1e-12);
+        assert_eq!(m.barrier_escapes, 2);
+        assert_eq!(m.first_barrier_escape_s, Some(0.3));
+        assert_eq!(m.max_abs_s1_ratio, None);
+        let json = m.to_json();
+        assert!(json.contains("\"max_abs_e1_deg_after_0p5s\"") && json.contains("\"max_abs_alpha_deg_after_1s\""));
+        assert!(json.contains("\"max_abs_s1_ratio\": null"));
+    }
+}

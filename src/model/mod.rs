@@ -1,0 +1,17 @@
+//! Immutable descriptions: the arm's physical parameters, the URDF that carries them, the
+//! coefficients of the paper's 4-state model derived from them, and the disturbance profile.
+//! Nothing here changes during a run (MuJoCo's `mjModel` / Pinocchio's `Model` split): the
+//! mutable state lives in the plants and controllers.
+
+mod params;
+pub mod urdf;
+
+pub use params::{ArmParams, Coefficients, Disturbance};
+pub use urdf::{ArmDescription, BodyDesc, JointDesc};
+
+/// The SRV02 + rotary flexible joint URDF shipped in `urdf/`, embedded so that the default
+/// scenarios run without any file next to the binary.
+pub const SRV02_URDF: &str = include_str!("../../urdf/srv02_rotflex.urdf");
+
+/// Name under which the embedded URDF is reported in errors and resolved scenarios.
+pub const SRV02_URDF_NAME: &str = "urdf/srv02_rotflex.urdf";

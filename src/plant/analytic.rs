@@ -1,0 +1,177 @@
+//! The paper's analytic 4-state model (paper Eq. 9, DESIGN §2), integrated with classical RK4.
+
+use super::{Plant, State};
+use crate::error::Result;
+use crate::model::{Coefficients, Disturbance};
+
+/// The 4-state model with the *true* coefficients of the simulated arm:
+/// ```text
+/// ẋ1 = x2
+/// ẋ2 = a1 (x1 − x3 − α0) − dℓ (x2 − x4) + TL(t)
+/// ẋ3 = x4
+/// ẋ4 = b1 (x1 − x3 − α0) + dh (x2 − x4) − F1 x4 + F2 Vm
+/// ```
+/// (x = [y, ẏ, θ, θ̇] in rad, rad/s; Vm in V; TL in rad/s²; coefficients in [`Coefficients`]).
+/// Each call to [`Plant::advance`] takes `substeps` classical RK4 steps with Vm held and TL
+/// evaluated at the RK4 stage times; the global error is O(h⁴), h = dt/substeps.
+#[derive(Clone, Debug)]
+pub struct AnalyticPlant {
+    coeff: Coefficients,
+    disturbance: Disturbance,
+    substeps: u32,
+    x: State,
+}
+
+impl AnalyticPlant {
+    /// A plant at rest at x = 0. `substeps` ≥ 1 RK4 steps per call to `advance`.
+    pub fn new(coeff: Coefficients, disturbance: Disturbance, substeps: u32) -> Self {
+        AnalyticPlant { coeff, disturbance, substeps: substeps.max(1), x: State::zeros() }
+    }
+
+    /// The true coefficients this plant integrates.
+    pub fn coefficients(&self) -> &Coefficients {
+        &self.coeff
+    }
+
+    /// The disturbance TL(t) this plant applies (rad/s²).
+    pub fn disturbance(&self) -> &Disturbance {
+        &self.disturbance
+    }
+
+    /// ẋ = f(t, x, Vm) of the 4-state model (see the type's doc).
+    #[inline]
+    pub fn derivative(&self, t: f64, x: &State, vm: f64) -> State {
+        let c = &self.coeff;
+        let alpha = x[0] - x[2] - c.rest;
+        let alpha_dot = x[1] - x[3];
+        State::new(
+            x[1],
+            c.a1 * alpha - c.df_link * alpha_dot + self.disturbance.accel(t),
+            x[3],
+            c.b1 * alpha + c.df_hub * alpha_dot - c.f1 * x[3] + c.f2 * vm,
+        )
+    }
+}
+
+/// One classical RK4 step of ẋ = f(t, x) from (t, x) with step h.
+#[inline]
+pub(crate) fn rk4_step<V, F>(t: f64, x: &V, h: f64, mut f: F) -> V
+where
+    V: Copy + std::ops::Add<Output = V> + std::ops::Mul<f64, Output = V>,
+    F: FnMut(f64, &V) -> V,
+{
+    let k1 = f(t, x);
+    let k2 = f(t + 0.5 * h, &(*x + k1 * (0.5 * h)));
+    let k3 = f(t + 0.5 * h, &(*x + k2 * (0.5 * h)));
+    let k4 = f(t + h, &(*x + k3 * h));
+    *x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+}
+
+impl Plant for AnalyticPlant {
+    fn name(&self) -> &'static str {
+        "analytic"
+    }
+
+    fn reset(&mut self, x0: &State) {
+        self.x = *x0;
+    }
+
+    fn state(&self) -> State {
+        self.x
+    }
+
+    fn advance(&mut self, t0: f64, dt: f64, vm: f64) -> Result<()> {
+        let h = dt / self.substeps as f64;
+        for i in 0..self.substeps {
+            let t = t0 + i as f64 * h;
+            self.x = rk4_step(t, &self.x, h, |t, x| self.derivative(t, x, vm));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::ArmParams;
+    use nalgebra::{Matrix4, Vector4};
+
+    fn system() -> (Matrix4<f64>, Vector4<f64>) {
+        let c = ArmParams::paper().coefficients();
+        #[rustfmt::skip]
+        let a = Matrix4::new(
+            0.0,   1.0, 0.0,   0.0,
+            c.a1,  0.0, -c.a1, 0.0,
+            0.0,   0.0, 0.0,   1.0,
+            c.b1,  0.0, -c.b1, -c.f1,
+        );
+        (a, Vector4::new(0.0, 0.0, 0.0, c.f2))
+    }
+
+    /// Exact solution of ẋ = A x + B u with u held, from the augmented matrix exponential
+    /// exp([[A, B], [0, 0]] h), computed by scaling and squaring with a 30-term Taylor series
+    /// (an independent method: no RK4 involved).
+    fn exact(x0: &Vector4<f64>, u: f64, h: f64) -> Vector4<f64> {
+        let (a, b) = system();
+        let mut m = nalgebra::SMatrix::<f64, 5, 5>::zeros();
+        m.fixed_view_mut::<4, 4>(0, 0).copy_from(&a);
+        m.fixed_view_mut::<4, 1>(0, 4).copy_from(&b);
+        let squarings = 12;
+        let ms = m * (h / f64::powi(2.0, squarings));
+        let mut e = nalgebra::SMatrix::<f64, 5, 5>::identity();
+        let mut term = e;
+        for k in 1..30 {
+            term = term * ms / k as f64;
+            e += term;
+        }
+        for _ in 0..squarings {
+            e = e * e;
+        }
+        let z = e * nalgebra::Vector5::new(x0[0], x0[1], x0[2], x0[3], u);
+        Vector4::new(z[0], z[1], z[2], z[3])
+    }
+
+    /// RK4 on the linear model (no disturbance) matches the matrix-exponential solution over
+    /// 0.5 s at h = 1e-5 s to 1e-10 rad: RK4's error there is ~(h·|λmax|)⁴/120 per unit time
+    /// with |λmax| ≈ 45 s⁻¹, i.e. ~1e-15, so only round-off remains.
+    #[test]
+    fn rk4_matches_matrix_exponential() {
+        let c = ArmParams::paper().coefficients();
+        let mut p = AnalyticPlant::new(c, Disturbance::NONE, 10);
+        let x0 = Vector4::new(0.1, -0.2, 0.05, 0.3);
+        p.reset(&x0);
+        let (vm, t_end, dt) = (2.0, 0.5, 1e-4);
+        let n = (t_end / dt) as usize;
+        for k in 0..n {
+            p.advance(k as f64 * dt, dt, vm).unwrap();
+        }
+        let want = exact(&x0, vm, t_end);
+        let err = (p.state() - want).amax();
+        assert!(err < 1e-10, "RK4 vs exp: {err:e}");
+    }
+
+    /// The observed order of convergence of the plant integrator is 4: halving h divides the
+    /// error against the exact solution by 2⁴ = 16 (accepted 14–18: the asymptotic regime at
+    /// h = 4e-3..1e-3 s with |λ| h ≤ 0.2).
+    #[test]
+    fn rk4_observed_order_is_four() {
+        let c = ArmParams::paper().coefficients();
+        let x0 = Vector4::new(0.3, 0.0, 0.0, 0.0);
+        let t_end = 0.4;
+        let want = exact(&x0, 1.5, t_end);
+        let err = |h: f64| {
+            let mut p = AnalyticPlant::new(c, Disturbance::NONE, 1);
+            p.reset(&x0);
+            let n = (t_end / h).round() as usize;
+            for k in 0..n {
+                p.advance(k as f64 * h, h, 1.5).unwrap();
+            }
+            (p.state() - want).amax()
+        };
+        let (e1, e2, e3) = (err(4e-3), err(2e-3), err(1e-3));
+        for (a, b) in [(e1, e2), (e2, e3)] {
+            let ratio = a / b;
+            assert!((14.0..18.0).contains(&ratio), "error ratio {ratio} (errors {e1:e} {e2:e} {e3:e})");
+        }
+    }
+}

@@ -1,0 +1,199 @@
+//! Everything a run leaves behind: the resolved scenario, the trajectory (CSV), the metrics
+//! (JSON), the plots (PNG), and the summary table printed on the terminal. Every file is
+//! written atomically (a temporary file in the same folder, then a rename), so an interrupted
+//! run never leaves a half-written result.
+
+pub mod plot;
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+use crate::metrics::Metrics;
+use crate::scenario::Scenario;
+use crate::sim::{RunOutput, Trajectory};
+use plot::{HLine, Panel, Series};
+
+/// Writes `bytes` to `path` atomically: a temporary sibling file, flushed, then renamed over
+/// `path`. Creates the parent folder.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    with_atomic(path, |tmp| std::fs::write(tmp, bytes).map_err(|e| Error::io(tmp, e)))
+}
+
+/// Runs `write` on a temporary sibling path, then renames it over `path`; removes the
+/// temporary file if `write` fails.
+pub fn with_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let name = path.file_name().ok_or_else(|| Error::Usage(format!("{}: not a file path", path.display())))?;
+    let ext = path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default();
+    // Keep the extension last: plotters picks the image format from it.
+    let tmp = dir.join(format!(".{}.tmp{}.{ext}", name.to_string_lossy(), std::process::id()));
+    match write(&tmp) {
+        Ok(()) => std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e)),
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}
+
+/// `trajectory.csv`: header `t,xd,y,alpha,theta,y_dot,theta_dot,vm,s1,s2`, SI units (s, rad,
+/// rad/s, V; s1 and s2 in rad/s). s1 and s2 are empty for controllers without sliding
+/// variables. Numbers use Rust's shortest round-trip formatting, so the file is exact and
+/// byte-identical between identical runs.
+pub fn trajectory_csv(t: &Trajectory, with_surfaces: bool) -> String {
+    let mut out = String::with_capacity(t.len() * 160 + 64);
+    out.push_str("t,xd,y,alpha,theta,y_dot,theta_dot,vm,s1,s2\n");
+    for i in 0..t.len() {
+        let _ = write!(out, "{},{},{},{},{},{},{},{}", t.t[i], t.xd[i], t.y[i], t.alpha[i], t.theta[i], t.y_dot[i], t.theta_dot[i], t.vm[i]);
+        if with_surfaces {
+            let _ = writeln!(out, ",{},{}", t.s1[i], t.s2[i]);
+        } else {
+            out.push_str(",,\n");
+        }
+    }
+    out
+}
+
+/// `metrics.json`: the metrics plus the run's identity and how it ended.
+pub fn metrics_json(scenario: &Scenario, plant: &str, out: &RunOutput) -> String {
+    let mut map = serde_json::Map::new();
+    map.insert("scenario".into(), scenario.spec.name.clone().into());
+    map.insert("plant".into(), plant.into());
+    map.insert("controller".into(), out_controller_name(scenario).into());
+    map.insert("completed".into(), out.stopped.is_none().into());
+    map.insert("stop_reason".into(), out.stopped.as_ref().map(|e| e.to_string()).into());
+    for (k, v) in out.metrics.entries() {
+        map.insert(k, v);
+    }
+    serde_json::to_string_pretty(&serde_json::Value::Object(map)).expect("JSON map serialises") + "\n"
+}
+
+fn out_controller_name(s: &Scenario) -> String {
+    s.controller().map(|c| c.name().to_string()).unwrap_or_default()
+}
+
+/// The run's folder `<out>/<scenario name>[-<plant>]`.
+pub fn run_dir(out: &Path, scenario: &Scenario, plant_suffix: Option<&str>) -> PathBuf {
+    match plant_suffix {
+        Some(p) => out.join(format!("{}-{p}", scenario.spec.name)),
+        None => out.join(&scenario.spec.name),
+    }
+}
+
+/// Writes every output of one run into `dir`; returns the files written.
+pub fn write_run(dir: &Path, scenario: &Scenario, plant: &str, out: &RunOutput, plots: bool) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    let mut put = |name: &str, text: String| -> Result<()> {
+        let p = dir.join(name);
+        write_atomic(&p, text.as_bytes())?;
+        files.push(p);
+        Ok(())
+    };
+    put("scenario.toml", scenario.resolved_toml())?;
+    put("trajectory.csv", trajectory_csv(&out.trajectory, out.bands.is_some()))?;
+    put("metrics.json", metrics_json(scenario, plant, out))?;
+    if plots && !out.trajectory.is_empty() {
+        files.extend(write_run_plots(dir, &format!("{} ({plant})", scenario.spec.name), out)?);
+    }
+    Ok(files)
+}
+
+fn deg(v: &[f64]) -> Vec<f64> {
+    v.iter().map(|x| x.to_degrees()).collect()
+}
+
+/// The paper's Figs. 3–10 for one run: tracking (xd, y), deflection α, error e1, voltage Vm,
+/// and the sliding variables with their ±ε bands.
+pub fn write_run_plots(dir: &Path, title: &str, out: &RunOutput) -> Result<Vec<PathBuf>> {
+    let tr = &out.trajectory;
+    let t = &tr.t;
+    let (xd, y, alpha) = (deg(&tr.xd), deg(&tr.y), deg(&tr.alpha));
+    let e1: Vec<f64> = y.iter().zip(&xd).map(|(a, b)| a - b).collect();
+    fn ser<'a>(label: &str, x: &'a [f64], y: &'a [f64]) -> Series<'a> {
+        Series { label: label.into(), x, y }
+    }
+    let s = |label: &str, y| ser(label, t, y);
+    let mut figs: Vec<(&str, String, Vec<Panel>)> = vec![
+        (
+            "tracking.png",
+            format!("{title}: tip tracking and deflection"),
+            vec![Panel::time("angle (deg)", vec![s("xd (reference)", &xd), s("y = θ + α (tip)", &y)]), Panel::time("α (deg)", vec![s("α", &alpha)])],
+        ),
+        ("error.png", format!("{title}: tracking error e1 = y − xd"), vec![Panel::time("e1 (deg)", vec![s("e1", &e1)])]),
+        ("voltage.png", format!("{title}: motor voltage"), vec![Panel::time("Vm (V)", vec![s("Vm", &tr.vm)])]),
+    ];
+    // Zoomed views of the start, as in the paper's insets.
+    let zoom_end = (t.last().copied().unwrap_or(0.0)).min(0.5);
+    if zoom_end > 0.0 {
+        let mut p = Panel::time("α (deg), first 0.5 s", vec![s("α", &alpha)]);
+        p.x_range = Some((0.0, zoom_end));
+        let mut q = Panel::time("Vm (V), first 0.5 s", vec![s("Vm", &tr.vm)]);
+        q.x_range = Some((0.0, zoom_end));
+        figs.push(("start_zoom.png", format!("{title}: the first {zoom_end} s"), vec![p, q]));
+    }
+    if let Some([e1b, e2b]) = out.bands {
+        let band = |e: f64| vec![HLine { y: e, label: "±ε".into() }, HLine { y: -e, label: String::new() }];
+        let mut p1 = Panel::time("s1 (rad/s)", vec![s("s1", &tr.s1)]);
+        p1.hlines = band(e1b);
+        let mut p2 = Panel::time("s2 (rad/s)", vec![s("s2", &tr.s2)]);
+        p2.hlines = band(e2b);
+        figs.push(("sliding.png", format!("{title}: sliding variables and their barrier bands"), vec![p1, p2]));
+    }
+    let mut files = Vec::new();
+    for (name, title, panels) in &figs {
+        let p = dir.join(name);
+        with_atomic(&p, |tmp| plot::render_png(tmp, title, panels, 1100, 340))?;
+        files.push(p);
+    }
+    Ok(files)
+}
+
+/// One row of the summary table.
+#[derive(Clone, Debug)]
+pub struct SummaryRow {
+    pub scenario: String,
+    pub plant: String,
+    pub controller: String,
+    pub metrics: Metrics,
+    pub status: String,
+}
+
+/// The summary table, Markdown-compatible, one row per run.
+pub fn summary_table(rows: &[SummaryRow]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "| scenario | plant | controller | max|e1| (deg) | max|e1| t≥{}s | rms e1 (deg) | max|α| (deg) | max|α| t≥{}s | max|Vm| (V) | max|s1|/ε1 | max|s2|/ε2 | escapes (first, s) | status |",
+        rows.first().map_or(0.5, |r| r.metrics.config.e1_after),
+        rows.first().map_or(1.0, |r| r.metrics.config.alpha_after)
+    );
+    s.push_str("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---|\n");
+    let opt = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.3}"));
+    for r in rows {
+        let m = &r.metrics;
+        let esc = match m.first_barrier_escape_s {
+            Some(t) => format!("{} ({t:.5})", m.barrier_escapes),
+            None => "0".into(),
+        };
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.3} | {} | {} | {} | {} |",
+            r.scenario,
+            r.plant,
+            r.controller,
+            m.max_abs_e1_deg,
+            m.max_abs_e1_deg_after,
+            m.rms_e1_deg,
+            m.max_abs_alpha_deg,
+            m.max_abs_alpha_deg_after,
+            m.max_abs_vm,
+            opt(m.max_abs_s1_ratio),
+            opt(m.max_abs_s2_ratio),
+            esc,
+            r.status
+        );
+    }
+    s
+}

@@ -1,0 +1,493 @@
+//! Scenarios: plain data (TOML) that is parsed strictly, resolved into runtime objects, saved
+//! next to its results with every default filled in, and run.
+//!
+//! Units: SI everywhere except the fields whose names end in `_deg` (degrees, deg/s), which are
+//! converted here, at the edge. Every field and its default is documented on its struct; a file
+//! may omit any field that has a default. Unknown fields are errors.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::control::{BarrierIsmc, BarrierIsmcGains, Controller, SmdStart};
+use crate::error::{Error, Result};
+use crate::metrics::MetricsConfig;
+use crate::model::{ArmDescription, ArmParams, Disturbance};
+use crate::plant::{AnalyticPlant, Plant, State};
+use crate::reference::Reference;
+use crate::sim::{self, Coupling, OnEscape, RunOutput, SimConfig};
+
+/// The embedded default scenarios run by `flexarm` with no arguments (the paper's scenario I
+/// and II with well-posed references; DESIGN §3).
+pub const EMBEDDED: &[(&str, &str)] = &[
+    ("scenarios/paper_sine.toml", include_str!("../../scenarios/paper_sine.toml")),
+    ("scenarios/paper_square.toml", include_str!("../../scenarios/paper_square.toml")),
+];
+
+/// Value of `plant.urdf` that means the URDF embedded in the binary (identical to
+/// `urdf/srv02_rotflex.urdf`).
+pub const BUILTIN_URDF: &str = "builtin";
+
+/// A scenario file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioSpec {
+    /// Name of the run and of its output folder. Default: the file's stem.
+    #[serde(default)]
+    pub name: String,
+    /// Free text shown in reports. Default: empty.
+    #[serde(default)]
+    pub description: String,
+    #[serde(default)]
+    pub plant: PlantSpec,
+    pub controller: ControllerSpec,
+    pub reference: ReferenceSpec,
+    #[serde(default)]
+    pub timing: TimingSpec,
+    #[serde(default)]
+    pub saturation: SaturationSpec,
+    #[serde(default)]
+    pub barrier: BarrierSpec,
+    #[serde(default)]
+    pub metrics: MetricsConfig,
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+/// Which plant, with which true parameters and disturbance.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantSpec {
+    /// `analytic`: the paper's 4-state model (RK4).
+    pub kind: PlantKind,
+    /// The arm's URDF: `builtin` (default: the embedded `urdf/srv02_rotflex.urdf`) or a path
+    /// relative to the scenario file's folder.
+    pub urdf: String,
+    /// Multiplies the true plant's spring stiffness (the paper's ±20 %: 0.8, 1.2); the
+    /// controller keeps the URDF's nominal value. Default 1.
+    pub stiffness_scale: f64,
+    /// Initial state [y (deg), ẏ (deg/s), θ (deg), θ̇ (deg/s)]. Default: at rest at 0.
+    pub initial_state_deg: [f64; 4],
+    /// TL(t) = amplitude sin(omega t + phase) on the link, rad/s². Default: none.
+    pub disturbance: DisturbanceSpec,
+}
+
+impl Default for PlantSpec {
+    fn default() -> Self {
+        PlantSpec {
+            kind: PlantKind::Analytic,
+            urdf: BUILTIN_URDF.into(),
+            stiffness_scale: 1.0,
+            initial_state_deg: [0.0; 4],
+            disturbance: DisturbanceSpec::default(),
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlantKind {
+    Analytic,
+}
+
+/// TL(t) = amplitude · sin(omega · t + phase).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DisturbanceSpec {
+    /// rad/s² (the paper: 0.35). Default 0.
+    pub amplitude: f64,
+    /// rad/s (the paper: 0.63). Default 0.
+    pub omega: f64,
+    /// rad. Default 0.
+    pub phase: f64,
+}
+
+/// The controller, by `kind`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ControllerSpec {
+    /// The paper's barrier ISMC + SMD.
+    BarrierIsmc(BarrierIsmcSpec),
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BarrierIsmcSpec {
+    /// `zero` (default, as the paper writes it) or `consistent` (η(0) = u(0), vo(0) = u̇(0)).
+    pub smd_start: SmdStart,
+    /// κ: past the band, s is clamped to κ·ε (default 0.999; see `BarrierIsmc`).
+    pub barrier_clamp: f64,
+    /// Gains; defaults are the paper's Table 2.
+    pub gains: BarrierIsmcGains,
+}
+
+impl Default for BarrierIsmcSpec {
+    fn default() -> Self {
+        BarrierIsmcSpec { smd_start: SmdStart::Zero, barrier_clamp: 0.999, gains: BarrierIsmcGains::default() }
+    }
+}
+
+/// The tip-angle reference, by `kind`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ReferenceSpec {
+    /// xd = S(t/onset_s) · amplitude_deg · sin(2π frequency_hz t + phase_deg); onset_s = 0 is
+    /// the raw sine.
+    Sine {
+        amplitude_deg: f64,
+        frequency_hz: f64,
+        #[serde(default)]
+        phase_deg: f64,
+        #[serde(default)]
+        onset_s: f64,
+    },
+    /// ±amplitude_deg square wave, +amplitude on the first half period.
+    Square { amplitude_deg: f64, period_s: f64 },
+    /// The square wave through ωf⁴/(s + ωf)⁴, starting at rest.
+    PrefilteredSquare { amplitude_deg: f64, period_s: f64, omega_f: f64 },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TimingSpec {
+    /// `continuous` (default for the analytic plant: the paper's continuous-time loop) or
+    /// `sampled` (controller every period_s, voltage held).
+    pub coupling: Coupling,
+    /// Controller period / recording tick T, s. Default 1e-5 (RK4 with the paper's SMD gains
+    /// needs ≤ 2.78e-5 s; 1e-5 s is converged, DESIGN §3).
+    pub period_s: f64,
+    /// RK4 steps per period. Default 1.
+    pub substeps: u32,
+    /// Simulated time, s. Default 20 (the paper's figures).
+    pub duration_s: f64,
+    /// Accept an integration step above the controller's RK4 stability limit. Default false:
+    /// such a step is refused, because the SMD would diverge.
+    pub allow_unstable_step: bool,
+}
+
+impl Default for TimingSpec {
+    fn default() -> Self {
+        TimingSpec { coupling: Coupling::Continuous, period_s: 1e-5, substeps: 1, duration_s: 20.0, allow_unstable_step: false }
+    }
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SaturationSpec {
+    /// Clamp |Vm| to `limit_v`. Default false (the paper's scenarios are unsaturated).
+    pub enabled: bool,
+    /// V. Default 0 = the URDF's `voltage_limit` (Quanser's DAC: 10 V).
+    pub limit_v: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BarrierSpec {
+    /// `continue` (default: count escapes, keep the clamped control) or `stop`.
+    pub on_escape: OnEscape,
+}
+
+impl Default for BarrierSpec {
+    fn default() -> Self {
+        BarrierSpec { on_escape: OnEscape::Continue }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSpec {
+    /// Trajectory sampling interval, s; a whole multiple of `timing.period_s`. Default 1e-3.
+    pub record_every_s: f64,
+    /// Write PNG plots. Default true.
+    pub plots: bool,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        OutputSpec { record_every_s: 1e-3, plots: true }
+    }
+}
+
+/// A scenario ready to run: its spec (every default filled) and the objects built from it.
+pub struct Scenario {
+    pub spec: ScenarioSpec,
+    /// Where it came from (path or embedded name), for messages.
+    pub source: String,
+    pub arm: ArmDescription,
+    pub reference: Reference,
+    pub sim: SimConfig,
+}
+
+impl Scenario {
+    /// Reads and resolves a scenario file.
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        Self::from_str(&text, &path.display().to_string(), &dir, &stem)
+    }
+
+    /// The embedded default scenarios.
+    pub fn embedded() -> Vec<Scenario> {
+        EMBEDDED
+            .iter()
+            .map(|(name, text)| {
+                let stem = Path::new(name).file_stem().unwrap().to_string_lossy().into_owned();
+                Self::from_str(text, name, Path::new("scenarios"), &stem).expect("embedded scenarios are valid (tested)")
+            })
+            .collect()
+    }
+
+    /// Parses and resolves scenario text. `source` names it in errors, `dir` resolves relative
+    /// paths, `stem` is the default name.
+    pub fn from_str(text: &str, source: &str, dir: &Path, stem: &str) -> Result<Self> {
+        let mut spec: ScenarioSpec = toml::from_str(text).map_err(|e| {
+            let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+            let field = line.map_or("file".to_string(), |l| format!("line {l}"));
+            Error::scenario(source, &field, e.message().trim().to_string())
+        })?;
+        if spec.name.is_empty() {
+            spec.name = stem.to_string();
+        }
+        Self::resolve(spec, source, dir)
+    }
+
+    /// Validates a spec and builds the runtime objects.
+    pub fn resolve(spec: ScenarioSpec, source: &str, dir: &Path) -> Result<Self> {
+        let bad = |field: &str, msg: String| Error::scenario(source, field, msg);
+        let positive = |field: &str, v: f64, unit: &str| -> Result<()> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(field, format!("{v}: must be a finite number > 0 ({unit})")))
+            }
+        };
+        let finite = |field: &str, v: f64| -> Result<()> {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(bad(field, format!("{v}: must be a finite number")))
+            }
+        };
+        if spec.name.is_empty() || spec.name.contains(['/', '\\']) || spec.name.starts_with('.') {
+            return Err(bad("name", format!("'{}': must be a non-empty file name without '/' (it names the output folder)", spec.name)));
+        }
+
+        // Plant.
+        let arm = if spec.plant.urdf == BUILTIN_URDF {
+            ArmDescription::srv02()
+        } else {
+            let p = dir.join(&spec.plant.urdf);
+            if !p.exists() {
+                return Err(bad(
+                    "plant.urdf",
+                    format!("'{}' not found (looked at {}); give a path relative to the scenario file, or \"builtin\"", spec.plant.urdf, p.display()),
+                ));
+            }
+            ArmDescription::from_file(&p)?
+        };
+        positive("plant.stiffness_scale", spec.plant.stiffness_scale, "a factor on the URDF's stiffness")?;
+        for (i, v) in spec.plant.initial_state_deg.iter().enumerate() {
+            finite(&format!("plant.initial_state_deg[{i}]"), *v)?;
+        }
+        let d = &spec.plant.disturbance;
+        finite("plant.disturbance.amplitude", d.amplitude)?;
+        finite("plant.disturbance.omega", d.omega)?;
+        finite("plant.disturbance.phase", d.phase)?;
+
+        // Reference.
+        let reference = match spec.reference {
+            ReferenceSpec::Sine { amplitude_deg, frequency_hz, phase_deg, onset_s } => {
+                finite("reference.amplitude_deg", amplitude_deg)?;
+                if !(frequency_hz.is_finite() && frequency_hz >= 0.0) {
+                    return Err(bad("reference.frequency_hz", format!("{frequency_hz}: must be ≥ 0 (Hz)")));
+                }
+                finite("reference.phase_deg", phase_deg)?;
+                if !(onset_s.is_finite() && onset_s >= 0.0) {
+                    return Err(bad("reference.onset_s", format!("{onset_s}: must be ≥ 0 (s; 0 = raw sine)")));
+                }
+                Reference::Sine { amplitude: amplitude_deg.to_radians(), freq_hz: frequency_hz, phase: phase_deg.to_radians(), onset: onset_s }
+            }
+            ReferenceSpec::Square { amplitude_deg, period_s } => {
+                finite("reference.amplitude_deg", amplitude_deg)?;
+                positive("reference.period_s", period_s, "s")?;
+                Reference::Square { amplitude: amplitude_deg.to_radians(), period: period_s }
+            }
+            ReferenceSpec::PrefilteredSquare { amplitude_deg, period_s, omega_f } => {
+                finite("reference.amplitude_deg", amplitude_deg)?;
+                positive("reference.period_s", period_s, "s")?;
+                positive("reference.omega_f", omega_f, "rad/s")?;
+                Reference::PrefilteredSquare { amplitude: amplitude_deg.to_radians(), period: period_s, omega_f }
+            }
+        };
+
+        // Timing.
+        let t = spec.timing.clone();
+        positive("timing.period_s", t.period_s, "s")?;
+        positive("timing.duration_s", t.duration_s, "s")?;
+        if t.substeps == 0 {
+            return Err(bad("timing.substeps", "0: must be ≥ 1".into()));
+        }
+        let ticks = whole_multiple(t.duration_s, t.period_s).ok_or_else(|| {
+            bad("timing.duration_s", format!("{}: must be a whole multiple of timing.period_s = {}", t.duration_s, t.period_s))
+        })?;
+        positive("output.record_every_s", spec.output.record_every_s, "s")?;
+        let record_every = whole_multiple(spec.output.record_every_s, t.period_s).filter(|&n| n >= 1).ok_or_else(|| {
+            bad(
+                "output.record_every_s",
+                format!("{}: must be a whole multiple of timing.period_s = {}", spec.output.record_every_s, t.period_s),
+            )
+        })?;
+        let saturation = if spec.saturation.enabled {
+            let l = if spec.saturation.limit_v == 0.0 { arm.params.voltage_limit } else { spec.saturation.limit_v };
+            positive("saturation.limit_v", l, "V")?;
+            Some(l)
+        } else {
+            None
+        };
+        finite("metrics.e1_after", spec.metrics.e1_after)?;
+        finite("metrics.alpha_after", spec.metrics.alpha_after)?;
+
+        let sim = SimConfig {
+            period: t.period_s,
+            substeps: t.substeps,
+            ticks,
+            record_every,
+            coupling: t.coupling,
+            saturation,
+            on_escape: spec.barrier.on_escape,
+            metrics: spec.metrics,
+            x0: State::from_iterator(spec.plant.initial_state_deg.iter().map(|v| v.to_radians())),
+        };
+        let scenario = Scenario { spec, source: source.to_string(), arm, reference, sim };
+        // Controller (built once here to validate it).
+        let ctrl = scenario.controller()?;
+        if let Some(hmax) = ctrl.max_stable_step() {
+            let h = t.period_s / t.substeps as f64;
+            if h > hmax && !t.allow_unstable_step {
+                return Err(bad(
+                    "timing.period_s",
+                    format!(
+                        "integration step {h:e} s (period_s / substeps) exceeds the {} controller's RK4 stability limit {hmax:.3e} s (its SMD's eigenvalue); use period_s ≤ {hmax:.2e}, more substeps, or set timing.allow_unstable_step = true",
+                        ctrl.name()
+                    ),
+                ));
+            }
+        }
+        Ok(scenario)
+    }
+
+    /// The true parameters of the simulated arm (stiffness scaled).
+    pub fn true_params(&self) -> ArmParams {
+        self.arm.params.with_stiffness_scale(self.spec.plant.stiffness_scale)
+    }
+
+    /// The plant's disturbance.
+    pub fn disturbance(&self) -> Disturbance {
+        let d = &self.spec.plant.disturbance;
+        Disturbance { amplitude: d.amplitude, omega: d.omega, phase: d.phase }
+    }
+
+    /// The analytic plant with the true parameters.
+    pub fn analytic_plant(&self) -> AnalyticPlant {
+        AnalyticPlant::new(self.true_params().coefficients(), self.disturbance(), self.sim.substeps)
+    }
+
+    /// The plant named by `plant.kind`.
+    pub fn plant(&self) -> Result<Box<dyn Plant>> {
+        match self.spec.plant.kind {
+            PlantKind::Analytic => Ok(Box::new(self.analytic_plant())),
+        }
+    }
+
+    /// Name of the plant this scenario runs on.
+    pub fn plant_name(&self) -> &'static str {
+        match self.spec.plant.kind {
+            PlantKind::Analytic => "analytic",
+        }
+    }
+
+    /// The controller, with the URDF's nominal parameters.
+    pub fn controller(&self) -> Result<Box<dyn Controller>> {
+        let nominal = self.arm.params.coefficients();
+        let bad = |field: &str, msg: String| Error::scenario(&self.source, field, msg);
+        match &self.spec.controller {
+            ControllerSpec::BarrierIsmc(c) => {
+                let g = &c.gains;
+                for (name, v) in [
+                    ("eps1", g.eps1),
+                    ("lambda1", g.lambda1),
+                    ("c1", g.c1),
+                    ("c2", g.c2),
+                    ("eps2", g.eps2),
+                    ("lambda2", g.lambda2),
+                    ("c3", g.c3),
+                    ("c4", g.c4),
+                    ("ko", g.ko),
+                    ("gamma_o", g.gamma_o),
+                    ("tau_o", g.tau_o),
+                ] {
+                    if !(v.is_finite() && v > 0.0) {
+                        return Err(bad(&format!("controller.gains.{name}"), format!("{v}: must be a finite number > 0")));
+                    }
+                }
+                if !(c.barrier_clamp > 0.0 && c.barrier_clamp < 1.0) {
+                    return Err(bad("controller.barrier_clamp", format!("{}: must lie in (0, 1)", c.barrier_clamp)));
+                }
+                let mut b = BarrierIsmc::new(*g, nominal, c.smd_start);
+                b.barrier_clamp = c.barrier_clamp;
+                Ok(Box::new(b))
+            }
+        }
+    }
+
+    /// The resolved scenario as TOML, every default written out.
+    pub fn resolved_toml(&self) -> String {
+        let body = toml::to_string(&self.spec).expect("a scenario spec serialises");
+        format!("# Resolved from {} by flexarm {}: every default filled in.\n{body}", self.source, env!("CARGO_PKG_VERSION"))
+    }
+
+    /// Runs the scenario; `progress` receives the number of ticks done.
+    pub fn run(&self, progress: &mut dyn FnMut(u64)) -> Result<RunOutput> {
+        let ctrl = self.controller()?;
+        Ok(match self.sim.coupling {
+            Coupling::Continuous => {
+                if self.spec.plant.kind != PlantKind::Analytic {
+                    return Err(Error::scenario(&self.source, "timing.coupling", "continuous coupling needs plant.kind = \"analytic\"; use \"sampled\""));
+                }
+                sim::run_continuous(&self.analytic_plant(), ctrl.as_ref(), &self.reference, &self.sim, progress)
+            }
+            Coupling::Sampled => {
+                let mut plant = self.plant()?;
+                sim::run_sampled(plant.as_mut(), ctrl.as_ref(), &self.reference, &self.sim, progress)
+            }
+        })
+    }
+}
+
+/// n = a/b if a is a whole multiple of b (to 1e-9 relative), else None.
+fn whole_multiple(a: f64, b: f64) -> Option<u64> {
+    let n = (a / b).round();
+    (n >= 1.0 && ((n * b - a) / a).abs() < 1e-9).then_some(n as u64)
+}
+
+/// Collects scenario files: files as given, folders expanded to their `*.toml` (sorted).
+pub fn collect_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut v: Vec<PathBuf> = std::fs::read_dir(p)
+                .map_err(|e| Error::io(p, e))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.extension().is_some_and(|x| x == "toml"))
+                .collect();
+            v.sort();
+            out.extend(v);
+        } else if p.exists() {
+            out.push(p.clone());
+        } else {
+            return Err(Error::Usage(format!("{}: no such scenario file or folder", p.display())));
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,329 @@
+//! The closed loop: a plant, a controller, a reference, and the clock that ties them.
+//!
+//! # Timing (sampled coupling)
+//! Time is t_k = k·T from an integer tick counter k (never a running float sum). At each tick:
+//! 1. sample the plant: x_k = x(t_k) (exact state, no noise);
+//! 2. the controller computes Vm_k from (x_k, r(t_k), z_k);
+//! 3. saturate (if the scenario turns saturation on) to get the applied voltage;
+//! 4. record (metrics at every tick, the trajectory every `record_every`-th tick);
+//! 5. hold Vm_k while the plant advances over [t_k, t_k + T] (its own substeps), and integrate
+//!    the controller's internal states over the same interval with RK4 (`substeps` steps), the
+//!    sample x_k held and the reference evaluated at the stage times.
+//!
+//! # Continuous coupling (analytic plant only)
+//! Plant and controller states form one ODE, integrated by RK4 with step T/substeps; the control
+//! law (and saturation) is evaluated at every RK4 stage. This is the continuous-time system the
+//! paper simulates; the sampled loop tends to it as T → 0.
+//!
+//! Both loops check every evaluation for barrier escapes and every tick for a non-finite state
+//! or voltage, and stop with the time when one appears. Nothing is allocated inside the loop.
+
+use nalgebra::SVector;
+use serde::{Deserialize, Serialize};
+
+use crate::control::{Controller, CtrlState, Eval, MAX_CTRL_STATES};
+use crate::error::Error;
+use crate::metrics::{Metrics, MetricsAcc, MetricsConfig};
+use crate::plant::{analytic::rk4_step, AnalyticPlant, Plant, State};
+use crate::reference::Reference;
+
+/// How controller and plant are coupled in time (see the module doc).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Coupling {
+    Sampled,
+    Continuous,
+}
+
+/// What a barrier escape does to the run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OnEscape {
+    /// Count it, keep the clamped (finite) control and go on.
+    Continue,
+    /// Stop the run at the first escape and report it.
+    Stop,
+}
+
+/// Everything the loop needs to know besides the three pieces it couples.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimConfig {
+    /// Controller period T, s.
+    pub period: f64,
+    /// RK4 steps per period (plant in sampled coupling; the joint ODE in continuous).
+    pub substeps: u32,
+    /// Number of periods; the run covers [0, ticks·T].
+    pub ticks: u64,
+    /// Record the trajectory every this many ticks (and at the last tick).
+    pub record_every: u64,
+    pub coupling: Coupling,
+    /// |Vm| limit, V, if saturation is on.
+    pub saturation: Option<f64>,
+    pub on_escape: OnEscape,
+    pub metrics: MetricsConfig,
+    /// Initial plant state.
+    pub x0: State,
+}
+
+/// The recorded samples, SI units, one entry per recorded tick.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Trajectory {
+    pub t: Vec<f64>,
+    pub xd: Vec<f64>,
+    pub y: Vec<f64>,
+    pub alpha: Vec<f64>,
+    pub theta: Vec<f64>,
+    pub y_dot: Vec<f64>,
+    pub theta_dot: Vec<f64>,
+    /// Applied (saturated) voltage.
+    pub vm: Vec<f64>,
+    pub s1: Vec<f64>,
+    pub s2: Vec<f64>,
+}
+
+impl Trajectory {
+    fn with_capacity(n: usize) -> Self {
+        let v = || Vec::with_capacity(n);
+        Trajectory { t: v(), xd: v(), y: v(), alpha: v(), theta: v(), y_dot: v(), theta_dot: v(), vm: v(), s1: v(), s2: v() }
+    }
+
+    fn push(&mut self, t: f64, xd: f64, x: &State, vm: f64, s: [f64; 2]) {
+        self.t.push(t);
+        self.xd.push(xd);
+        self.y.push(x[0]);
+        self.alpha.push(x[0] - x[2]);
+        self.theta.push(x[2]);
+        self.y_dot.push(x[1]);
+        self.theta_dot.push(x[3]);
+        self.vm.push(vm);
+        self.s1.push(s[0]);
+        self.s2.push(s[1]);
+    }
+
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+}
+
+/// What a run produced. `stopped` holds the error that ended it early (non-finite state, or a
+/// barrier escape under `OnEscape::Stop`); the trajectory and metrics then cover [0, t_stop),
+/// every value in them finite.
+#[derive(Debug)]
+pub struct RunOutput {
+    pub trajectory: Trajectory,
+    pub metrics: Metrics,
+    pub stopped: Option<Error>,
+    /// Band widths (ε1, ε2) of the controller's sliding variables, if it has them.
+    pub bands: Option<[f64; 2]>,
+    /// The first barrier escape, if any.
+    pub first_escape: Option<EscapeInfo>,
+}
+
+/// Where and how a sliding variable first left its band.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EscapeInfo {
+    /// Time of the evaluation, s.
+    pub t: f64,
+    /// 1 for s1, 2 for s2.
+    pub which: usize,
+    /// |s|/ε at that evaluation.
+    pub ratio: f64,
+}
+
+/// Progress is reported every this many ticks.
+pub const PROGRESS_EVERY: u64 = 1 << 14;
+
+/// Per-run bookkeeping shared by both loops.
+struct Books {
+    acc: MetricsAcc,
+    traj: Trajectory,
+    bands: Option<[f64; 2]>,
+    /// Whether the previous period had an escape (an escape event is an escaped period that
+    /// follows one without).
+    was_escaped: bool,
+    escaped_now: bool,
+    first_escape: Option<EscapeInfo>,
+}
+
+impl Books {
+    fn new(cfg: &SimConfig, bands: Option<[f64; 2]>) -> Self {
+        let n = (cfg.ticks / cfg.record_every.max(1)) as usize + 2;
+        Books {
+            acc: MetricsAcc::new(cfg.metrics, bands.is_some()),
+            traj: Trajectory::with_capacity(n),
+            bands,
+            was_escaped: false,
+            escaped_now: false,
+            first_escape: None,
+        }
+    }
+
+    /// Notes an evaluation's escape flags (every evaluation, RK4 stages included).
+    #[inline]
+    fn check(&mut self, t: f64, ev: &Eval) {
+        if ev.escaped[0] || ev.escaped[1] {
+            if !self.escaped_now && !self.was_escaped {
+                self.acc.escape(t);
+            }
+            self.escaped_now = true;
+            if self.first_escape.is_none() {
+                let i = if ev.escaped[0] { 0 } else { 1 };
+                let eps = self.bands.map_or(1.0, |b| b[i]);
+                self.first_escape = Some(EscapeInfo { t, which: i + 1, ratio: ev.s[i].abs() / eps });
+            }
+        }
+    }
+
+    /// Closes a period: returns the stop error if the policy is `Stop` and it escaped.
+    #[inline]
+    fn end_period(&mut self, on_escape: OnEscape) -> Option<Error> {
+        let stop = if self.escaped_now && on_escape == OnEscape::Stop {
+            self.first_escape.map(|e| Error::BarrierEscape { t: e.t, which: format!("s{}", e.which), ratio: e.ratio })
+        } else {
+            None
+        };
+        self.was_escaped = self.escaped_now;
+        self.escaped_now = false;
+        stop
+    }
+
+    #[inline]
+    fn tick(&mut self, k: u64, cfg: &SimConfig, t: f64, xd: f64, x: &State, vm: f64, ev: &Eval) {
+        let ratio = match self.bands {
+            Some(b) => [ev.s[0] / b[0], ev.s[1] / b[1]],
+            None => [0.0; 2],
+        };
+        self.acc.push(t, x[0] - xd, x[0] - x[2], vm, ratio);
+        if k % cfg.record_every.max(1) == 0 || k == cfg.ticks {
+            self.traj.push(t, xd, x, vm, ev.s);
+        }
+    }
+
+    fn finish(self, stopped: Option<Error>) -> RunOutput {
+        RunOutput { metrics: self.acc.finish(), trajectory: self.traj, stopped, bands: self.bands, first_escape: self.first_escape }
+    }
+}
+
+#[inline]
+fn saturate(vm: f64, limit: Option<f64>) -> f64 {
+    match limit {
+        Some(l) => vm.clamp(-l, l),
+        None => vm,
+    }
+}
+
+#[inline]
+fn finite_state(x: &State) -> bool {
+    x.iter().all(|v| v.is_finite())
+}
+
+/// Runs the sampled-data loop (see the module doc) on any plant.
+pub fn run_sampled(
+    plant: &mut dyn Plant,
+    controller: &dyn Controller,
+    reference: &Reference,
+    cfg: &SimConfig,
+    progress: &mut dyn FnMut(u64),
+) -> RunOutput {
+    plant.reset(&cfg.x0);
+    let mut books = Books::new(cfg, controller.bands());
+    let h = cfg.period / cfg.substeps.max(1) as f64;
+    let mut z = controller.init(0.0, &cfg.x0, &reference.sample(0.0));
+    for k in 0..=cfg.ticks {
+        let t = k as f64 * cfg.period;
+        let x = plant.state();
+        let r = reference.sample(t);
+        let ev = controller.eval(t, &x, &r, &z);
+        let vm = saturate(ev.vm, cfg.saturation);
+        if !(finite_state(&x) && vm.is_finite() && z.iter().all(|v| v.is_finite())) {
+            let what = if finite_state(&x) { "control voltage or controller state" } else { "plant state" };
+            return books.finish(Some(Error::NonFinite { t, what: what.into() }));
+        }
+        books.check(t, &ev);
+        books.tick(k, cfg, t, r.xd, &x, vm, &ev);
+        if k == cfg.ticks {
+            break;
+        }
+        // Controller states over [t_k, t_k + T], sample held.
+        for i in 0..cfg.substeps.max(1) {
+            let ts = t + i as f64 * h;
+            z = rk4_step(ts, &z, h, |tt, zz: &CtrlState| {
+                let ev = controller.eval(tt, &x, &reference.sample(tt), zz);
+                books.check(tt, &ev);
+                ev.zdot
+            });
+        }
+        if let Err(e) = plant.advance(t, cfg.period, vm) {
+            return books.finish(Some(e));
+        }
+        if let Some(stop) = books.end_period(cfg.on_escape) {
+            return books.finish(Some(stop));
+        }
+        if k % PROGRESS_EVERY == 0 {
+            progress(k);
+        }
+    }
+    progress(cfg.ticks);
+    books.finish(None)
+}
+
+/// The joint plant + controller state of the continuous coupling.
+type Joint = SVector<f64, { 4 + MAX_CTRL_STATES }>;
+
+/// Runs the continuous coupling (see the module doc) on the analytic plant.
+pub fn run_continuous(
+    plant: &AnalyticPlant,
+    controller: &dyn Controller,
+    reference: &Reference,
+    cfg: &SimConfig,
+    progress: &mut dyn FnMut(u64),
+) -> RunOutput {
+    let mut books = Books::new(cfg, controller.bands());
+    let h = cfg.period / cfg.substeps.max(1) as f64;
+    let z0 = controller.init(0.0, &cfg.x0, &reference.sample(0.0));
+    let mut w = Joint::zeros();
+    w.fixed_rows_mut::<4>(0).copy_from(&cfg.x0);
+    w.fixed_rows_mut::<MAX_CTRL_STATES>(4).copy_from(&z0);
+    let split = |w: &Joint| -> (State, CtrlState) { (w.fixed_rows::<4>(0).into_owned(), w.fixed_rows::<MAX_CTRL_STATES>(4).into_owned()) };
+    for k in 0..=cfg.ticks {
+        let t = k as f64 * cfg.period;
+        let (x, z) = split(&w);
+        let r = reference.sample(t);
+        let ev = controller.eval(t, &x, &r, &z);
+        let vm = saturate(ev.vm, cfg.saturation);
+        if !(w.iter().all(|v| v.is_finite()) && vm.is_finite()) {
+            let what = if finite_state(&x) { "control voltage or controller state" } else { "plant state" };
+            return books.finish(Some(Error::NonFinite { t, what: what.into() }));
+        }
+        books.check(t, &ev);
+        books.tick(k, cfg, t, r.xd, &x, vm, &ev);
+        if k == cfg.ticks {
+            break;
+        }
+        for i in 0..cfg.substeps.max(1) {
+            let ts = t + i as f64 * h;
+            w = rk4_step(ts, &w, h, |tt, ww: &Joint| {
+                let (x, z) = split(ww);
+                let ev = controller.eval(tt, &x, &reference.sample(tt), &z);
+                books.check(tt, &ev);
+                let xdot = plant.derivative(tt, &x, saturate(ev.vm, cfg.saturation));
+                let mut d = Joint::zeros();
+                d.fixed_rows_mut::<4>(0).copy_from(&xdot);
+                d.fixed_rows_mut::<MAX_CTRL_STATES>(4).copy_from(&ev.zdot);
+                d
+            });
+        }
+        if let Some(stop) = books.end_period(cfg.on_escape) {
+            return books.finish(Some(stop));
+        }
+        if k % PROGRESS_EVERY == 0 {
+            progress(k);
+        }
+    }
+    progress(cfg.ticks);
+    books.finish(None)
+}
