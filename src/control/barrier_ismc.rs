@@ -60,8 +60,8 @@ impl Default for BarrierIsmcGains {
 pub enum SmdStart {
     /// η(0) = vo(0) = 0, as the paper writes it.
     Zero,
-    /// η(0) = u(0), vo(0) = u̇(0) (u̇ from the nominal model without disturbance), so that the
-    /// differentiator starts on its sliding manifold.
+    /// vo(0) = u̇(0) and η(0) = u(0) − tan(u̇(0)/ko)/γo (u̇ from the nominal model without
+    /// disturbance), so that the differentiator starts at its equilibrium: η̇(0) = u̇(0), v̇o(0) = 0.
     Consistent,
 }
 
@@ -124,7 +124,12 @@ fn barrier(s: f64, eps: f64, lambda: f64, kappa: f64) -> (f64, bool) {
 
 impl BarrierIsmc {
     pub fn new(gains: BarrierIsmcGains, nominal: Coefficients, smd_start: SmdStart) -> Self {
-        BarrierIsmc { gains, nominal, smd_start, barrier_clamp: 0.999 }
+        BarrierIsmc {
+            gains,
+            nominal,
+            smd_start,
+            barrier_clamp: 0.999,
+        }
     }
 
     /// Virtual control u and its link-loop pieces (e1, e2, s1, escaped) at (x, r, z1).
@@ -159,8 +164,15 @@ impl Controller for BarrierIsmc {
             let vc = x[0] - x[2];
             let e2_dot = n.a1 * vc - r.xd_ddot;
             let s1_dot = e2_dot + g.c1 * e1 + g.c2 * e2;
-            let u_dot = (r.xd_dddot - g.c1 * e2 - g.c2 * e2_dot - g.lambda1 / g.eps1 * s1_dot) / n.a1;
-            z[ETA] = u;
+            let u_dot =
+                (r.xd_dddot - g.c1 * e2 - g.c2 * e2_dot - g.lambda1 / g.eps1 * s1_dot) / n.a1;
+            // On the SMD's manifold η̇ = ko atan(γo so) = u̇ and v̇o = 0: so(0) = tan(u̇/ko)/γo.
+            // Past |u̇| ≥ ko·π/2 the differentiator cannot follow; start it at its limit.
+            let ratio = (u_dot / g.ko).clamp(
+                -0.999 * std::f64::consts::FRAC_PI_2,
+                0.999 * std::f64::consts::FRAC_PI_2,
+            );
+            z[ETA] = u - ratio.tan() / g.gamma_o;
             z[VO] = u_dot;
         }
         let e4 = (x[1] - x[3]) - z[VO];
@@ -191,7 +203,12 @@ impl Controller for BarrierIsmc {
         zdot[Z2] = g.c3 * e3 + g.c4 * e4;
         zdot[ETA] = phi;
         zdot[VO] = (-z[VO] + phi) / g.tau_o;
-        Eval { vm, zdot, s: [s1, s2], escaped: [esc1, esc2] }
+        Eval {
+            vm,
+            zdot,
+            s: [s1, s2],
+            escaped: [esc1, esc2],
+        }
     }
 
     fn bands(&self) -> Option<[f64; 2]> {
@@ -212,24 +229,37 @@ mod tests {
     use crate::model::ArmParams;
 
     fn ctrl(start: SmdStart) -> BarrierIsmc {
-        BarrierIsmc::new(BarrierIsmcGains::default(), ArmParams::paper().coefficients(), start)
+        BarrierIsmc::new(
+            BarrierIsmcGains::default(),
+            ArmParams::paper().coefficients(),
+            start,
+        )
     }
 
     /// The integral states start so that s1(0) = s2(0) = 0: no reaching phase (DESIGN §3).
     #[test]
     fn initial_states_put_both_surfaces_at_zero() {
         let x = State::new(0.01, 0.2, -0.03, 0.5);
-        let r = RefSample { xd: 0.1, xd_dot: 0.3, xd_ddot: -0.2, xd_dddot: 0.7 };
+        let r = RefSample {
+            xd: 0.1,
+            xd_dot: 0.3,
+            xd_ddot: -0.2,
+            xd_dddot: 0.7,
+        };
         for start in [SmdStart::Zero, SmdStart::Consistent] {
             let c = ctrl(start);
             let z = c.init(0.0, &x, &r);
             let e = c.eval(0.0, &x, &r, &z);
-            assert!(e.s[0].abs() < 1e-15 && e.s[1].abs() < 1e-12, "{start:?}: s = {:?}", e.s);
+            assert!(
+                e.s[0].abs() < 1e-15 && e.s[1].abs() < 1e-12,
+                "{start:?}: s = {:?}",
+                e.s
+            );
         }
     }
 
-    /// The consistent SMD start puts the differentiator at rest on its manifold (so = 0 ⇒
-    /// η̇ = 0, v̇o = −vo/τo) and vo(0) equals u̇(0): checked against a central difference of u
+    /// The consistent SMD start puts the differentiator at its equilibrium (η̇ = vo, v̇o = 0)
+    /// with vo(0) = u̇(0): checked against a central difference of u
     /// along the nominal, disturbance-free motion. The barrier's |s1| kink makes the central
     /// difference O(h·|ṡ1|/ε1) accurate (≈ 4e-7 at h = 1e-9 s with |ṡ1| ≈ 4 rad/s²) and
     /// cancellation adds ~1e-8, hence the relative tolerance 1e-5.
@@ -238,10 +268,25 @@ mod tests {
         let c = ctrl(SmdStart::Consistent);
         let n = c.nominal;
         let x = State::new(0.02, 0.1, 0.01, -0.4);
-        let reference = crate::reference::Reference::Sine { amplitude: 0.6, freq_hz: 0.1, phase: 0.3, onset: 0.0 };
+        let reference = crate::reference::Reference::Sine {
+            amplitude: 0.6,
+            freq_hz: 0.1,
+            phase: 0.3,
+            onset: 0.0,
+        };
         let z0 = c.init(0.0, &x, &reference.sample(0.0));
         let e = c.eval(0.0, &x, &reference.sample(0.0), &z0);
-        assert!(e.zdot[ETA].abs() < 1e-9);
+        assert!(
+            (e.zdot[ETA] - z0[VO]).abs() < 1e-9 * z0[VO].abs().max(1.0),
+            "η̇(0) = {} vs vo(0) = {}",
+            e.zdot[ETA],
+            z0[VO]
+        );
+        assert!(
+            e.zdot[VO].abs() < 1e-6 * z0[VO].abs().max(1.0) / c.gains.tau_o,
+            "v̇o(0) = {}",
+            e.zdot[VO]
+        );
         // u along the nominal trajectory: x advanced by h with the nominal link dynamics
         // (only x1, x2 enter u), z1 advanced by h ż1.
         let u_at = |h: f64| {
@@ -254,7 +299,11 @@ mod tests {
         };
         let h = 1e-9;
         let fd = (u_at(h) - u_at(-h)) / (2.0 * h);
-        assert!(((z0[VO] - fd) / fd).abs() < 1e-5, "vo(0) = {} vs du/dt = {fd}", z0[VO]);
+        assert!(
+            ((z0[VO] - fd) / fd).abs() < 1e-5,
+            "vo(0) = {} vs du/dt = {fd}",
+            z0[VO]
+        );
     }
 
     /// At |s| ≥ ε the evaluation is flagged and the barrier term is the clamped finite value
@@ -266,6 +315,9 @@ mod tests {
         let (v, esc) = barrier(-0.01, 0.01, 1.0, 0.999);
         assert!(esc && v > 0.0);
         let (v, esc) = barrier(0.005, 0.01, 1.0, 0.999);
-        assert!(!esc && (v + 1.0).abs() < 1e-12, "inside: −λ s/(ε−|s|) = −1 at s = ε/2");
+        assert!(
+            !esc && (v + 1.0).abs() < 1e-12,
+            "inside: −λ s/(ε−|s|) = −1 at s = ε/2"
+        );
     }
 }

@@ -1,0 +1,224 @@
+//! The paper's experiments: numerical convergence of the headline metrics, the sampled loop's
+//! convergence to the continuous one, and the detection of numerical trouble.
+
+use std::process::Command;
+
+use flexarm::control::{Controller, CtrlState, Eval};
+use flexarm::plant::{Plant, State};
+use flexarm::scenario::Scenario;
+use flexarm::sim::{run_sampled, Coupling, OnEscape};
+use flexarm::Error;
+
+fn scenario(name: &str) -> Scenario {
+    Scenario::from_file(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenarios")
+            .join(format!("{name}.toml")),
+    )
+    .unwrap()
+}
+
+fn headline(s: &Scenario) -> Vec<(&'static str, f64)> {
+    let m = s.run(&mut |_| {}).unwrap().metrics;
+    vec![
+        ("max_abs_e1_deg", m.max_abs_e1_deg),
+        ("rms_e1_deg", m.rms_e1_deg),
+        ("iae_e1", m.iae_e1),
+        ("max_abs_alpha_deg", m.max_abs_alpha_deg),
+        ("max_abs_alpha_deg_after", m.max_abs_alpha_deg_after),
+        ("max_abs_vm", m.max_abs_vm),
+        ("vm_energy", m.vm_energy),
+        ("max_abs_s1_ratio", m.max_abs_s1_ratio.unwrap()),
+        ("max_abs_s2_ratio", m.max_abs_s2_ratio.unwrap()),
+    ]
+}
+
+/// The paper's two scenarios as shipped (continuous coupling, RK4 at 1e-5 s, 20 s) are
+/// converged: halving the step changes every headline metric by less than 1 % (the issue's
+/// criterion), and none escapes its barrier.
+#[test]
+fn halving_the_step_changes_headline_metrics_by_under_one_percent() {
+    for name in ["paper_sine", "paper_square"] {
+        let s = scenario(name);
+        let fine = s.modified(|sp| sp.timing.period_s /= 2.0).unwrap();
+        for ((k, a), (_, b)) in headline(&s).into_iter().zip(headline(&fine)) {
+            let rel = ((a - b) / b).abs();
+            assert!(
+                rel < 0.01,
+                "{name}: {k} = {a} at 1e-5 s vs {b} at 5e-6 s ({:.2} %)",
+                100.0 * rel
+            );
+        }
+        let m = s.run(&mut |_| {}).unwrap().metrics;
+        assert_eq!(m.barrier_escapes, 0, "{name}");
+    }
+}
+
+/// The sampled-data loop (controller every T, voltage held) tends to the continuous loop as
+/// T → 0: the largest tip-angle gap over the first 2 s shrinks with every halving of T, and by
+/// at least a factor 2 per halving (the hold makes the gap at least O(T)).
+#[test]
+fn sampled_loop_converges_to_continuous() {
+    let base = scenario("paper_sine")
+        .modified(|sp| sp.timing.duration_s = 2.0)
+        .unwrap();
+    let cont = base.run(&mut |_| {}).unwrap().trajectory;
+    let mut gaps = vec![];
+    for t in [1e-5, 5e-6, 2.5e-6] {
+        let s = base
+            .modified(|sp| {
+                sp.timing.coupling = Coupling::Sampled;
+                sp.timing.period_s = t;
+            })
+            .unwrap();
+        let tr = s.run(&mut |_| {}).unwrap().trajectory;
+        assert_eq!(tr.len(), cont.len());
+        let gap =
+            tr.y.iter()
+                .zip(&cont.y)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+        gaps.push(gap.to_degrees());
+    }
+    println!("max |y_sampled − y_continuous| (deg) at T = 1e-5, 5e-6, 2.5e-6 s: {gaps:?}");
+    for w in gaps.windows(2) {
+        assert!(w[1] < w[0] / 2.0, "gaps {gaps:?}");
+    }
+}
+
+/// The raw references of the paper make the barrier escape (DESIGN §3). With the `stop`
+/// policy the run stops at the first escape, reports its time, and the binary exits with 1
+/// after writing finite outputs that say so.
+#[test]
+fn forced_barrier_escape_stops_with_its_time() {
+    let s = scenario("paper_square_raw")
+        .modified(|sp| sp.barrier.on_escape = OnEscape::Stop)
+        .unwrap();
+    let out = s.run(&mut |_| {}).unwrap();
+    match out.stopped {
+        Some(Error::BarrierEscape { t, ratio, .. }) => {
+            assert!(
+                t > 0.0 && t < 1e-3,
+                "the raw square's jump escapes in the first steps: t = {t}"
+            );
+            assert!(ratio >= 1.0);
+        }
+        other => panic!("expected a barrier stop, got {other:?}"),
+    }
+    assert_eq!(out.metrics.barrier_escapes, 1);
+    assert!(out
+        .trajectory
+        .vm
+        .iter()
+        .chain(&out.trajectory.s2)
+        .all(|v| v.is_finite()));
+
+    // Through the binary: exit 1, metrics.json says completed = false with the reason.
+    let dir = std::env::temp_dir().join(format!("flexarm-escape-{}", std::process::id()));
+    let file = dir.join("escape.toml");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper_square_raw.toml"),
+    )
+    .unwrap();
+    std::fs::write(&file, format!("{text}\n[barrier]\non_escape = \"stop\"\n")).unwrap();
+    let r = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args(["run", "-q", "--no-plots", "-o"])
+        .arg(dir.join("out"))
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert_eq!(
+        r.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let m: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("out/paper_square_raw/metrics.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(m["completed"], false);
+    assert!(
+        m["stop_reason"]
+            .as_str()
+            .unwrap()
+            .contains("barrier escape"),
+        "{m}"
+    );
+    assert!(m["first_barrier_escape_s"].as_f64().unwrap() < 1e-3);
+}
+
+/// Under the default `continue` policy the escape is counted and timed, the control stays
+/// finite, and the CLI prints a note naming the scenario and the time.
+#[test]
+fn raw_sine_escape_is_reported_not_crashed() {
+    let s = scenario("paper_sine_raw")
+        .modified(|sp| sp.timing.duration_s = 0.5)
+        .unwrap();
+    let out = s.run(&mut |_| {}).unwrap();
+    assert!(out.metrics.barrier_escapes >= 1);
+    let first = out.metrics.first_barrier_escape_s.unwrap();
+    assert!(
+        first < 1e-3,
+        "ẋd(0) ≠ 0 breaks the SMD at once: first escape at {first}"
+    );
+    assert!(out.stopped.is_none());
+    assert!(out.trajectory.vm.iter().all(|v| v.is_finite()));
+}
+
+/// A plant whose state turns non-finite at t ≥ 0.25 s.
+struct Poisoned(State, f64);
+impl Plant for Poisoned {
+    fn name(&self) -> &'static str {
+        "poisoned"
+    }
+    fn reset(&mut self, x0: &State) {
+        self.0 = *x0;
+    }
+    fn state(&self) -> State {
+        self.0
+    }
+    fn advance(&mut self, t0: f64, dt: f64, _vm: f64) -> flexarm::Result<()> {
+        if t0 + dt >= self.1 {
+            self.0[1] = f64::NAN;
+        }
+        Ok(())
+    }
+}
+
+struct Zero;
+impl Controller for Zero {
+    fn name(&self) -> &'static str {
+        "zero"
+    }
+    fn init(&self, _: f64, _: &State, _: &flexarm::reference::RefSample) -> CtrlState {
+        CtrlState::zeros()
+    }
+    fn eval(&self, _: f64, _: &State, _: &flexarm::reference::RefSample, _: &CtrlState) -> Eval {
+        Eval::default()
+    }
+}
+
+/// A non-finite state stops the run with an error naming the first tick where it is seen, and
+/// nothing non-finite enters the recorded trajectory or the metrics.
+#[test]
+fn non_finite_state_stops_the_run_with_its_time() {
+    let s = scenario("paper_sine").modified(|sp| {
+        sp.timing.duration_s = 1.0;
+        sp.timing.coupling = Coupling::Sampled;
+    });
+    let s = s.unwrap();
+    let mut plant = Poisoned(State::zeros(), 0.25);
+    let out = run_sampled(&mut plant, &Zero, &s.reference, &s.sim, &mut |_| {});
+    match out.stopped {
+        Some(Error::NonFinite { t, ref what }) => {
+            assert!((t - 0.25).abs() < 2e-5, "stopped at {t}");
+            assert_eq!(what, "plant state");
+        }
+        ref other => panic!("expected NonFinite, got {other:?}"),
+    }
+    assert!(out.trajectory.y_dot.iter().all(|v| v.is_finite()));
+    assert!(out.metrics.max_abs_e1_deg.is_finite());
+    assert!(out.metrics.duration < 0.25);
+}
