@@ -1,0 +1,87 @@
+//! The step loop allocates nothing: a counting global allocator watches a run of a few
+//! thousand ticks (only allocations made by the measuring thread are counted, so other tests'
+//! threads do not interfere).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use flexarm::scenario::Scenario;
+use flexarm::sim::{run_continuous, run_sampled, Coupling, SimConfig};
+
+struct Counting;
+static ALLOCS: AtomicU64 = AtomicU64::new(0);
+thread_local! { static WATCH: Cell<bool> = const { Cell::new(false) }; }
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        if WATCH.with(|w| w.get()) {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        if WATCH.with(|w| w.get()) {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations made by `f` on this thread.
+fn count<R>(f: impl FnOnce() -> R) -> (u64, R) {
+    let before = ALLOCS.load(Ordering::Relaxed);
+    WATCH.with(|w| w.set(true));
+    let r = f();
+    WATCH.with(|w| w.set(false));
+    (ALLOCS.load(Ordering::Relaxed) - before, r)
+}
+
+fn paper_sine(coupling: Coupling, ticks: u64) -> (Scenario, SimConfig) {
+    let s = Scenario::embedded()
+        .remove(0)
+        .modified(|sp| sp.timing.coupling = coupling)
+        .unwrap();
+    let cfg = SimConfig {
+        ticks,
+        ..s.sim.clone()
+    };
+    (s, cfg)
+}
+
+/// The loop's own allocations are the trajectory's ten column buffers, made once before the
+/// first tick; the count must not grow with the number of ticks. Running 1 000 and 5 000 ticks
+/// and comparing the counts isolates the per-tick part, which must be exactly zero.
+#[test]
+fn step_loop_allocates_nothing_per_tick() {
+    for coupling in [Coupling::Sampled, Coupling::Continuous] {
+        let mut counts = vec![];
+        for ticks in [1_000u64, 5_000] {
+            let (s, cfg) = paper_sine(coupling, ticks);
+            let ctrl = s.controller().unwrap();
+            let mut plant = s.analytic_plant();
+            let (n, out) = count(|| match coupling {
+                Coupling::Sampled => {
+                    run_sampled(&mut plant, ctrl.as_ref(), &s.reference, &cfg, &mut |_| {})
+                }
+                Coupling::Continuous => {
+                    run_continuous(&plant, ctrl.as_ref(), &s.reference, &cfg, &mut |_| {})
+                }
+            });
+            assert!(out.stopped.is_none());
+            counts.push(n);
+        }
+        assert_eq!(
+            counts[0], counts[1],
+            "{coupling:?}: allocations grew with the number of ticks: {counts:?}"
+        );
+        // Exactly the ten column buffers: this also shows the counter sees the loop's thread.
+        assert_eq!(counts[0], 10, "{coupling:?}: setup allocations");
+    }
+}
