@@ -51,7 +51,10 @@ impl<'a> Panel<'a> {
 const FONT: &str = "sans-serif";
 static FONT_INIT: Once = Once::new();
 
-fn register_font() {
+/// Registers the shipped font as plotters' "sans-serif" (idempotent). Called before drawing;
+/// also call it before anything else that draws text with plotters in this process (criterion's
+/// reports do: with the `ab_glyph` feature, plotters has no system font to fall back on).
+pub fn register_font() {
     FONT_INIT.call_once(|| {
         // The font bytes are a valid TTF shipped by the crate; failure would be a packaging bug.
         let _ = plotters::style::register_font(
