@@ -13,9 +13,10 @@
 //!   chattering index: a smooth signal's is its mean |V̇m|); `vm_energy` = ∫ Vm² dt (V² s);
 //! - `max_abs_s1_ratio`, `max_abs_s2_ratio` = max_k |s_i|/ε_i for barrier controllers, null
 //!   otherwise;
-//! - `barrier_escapes`: the number of times a sliding variable entered |s| ≥ ε, checked at
-//!   every evaluation of the law (RK4 stages included); `first_barrier_escape_s` the time of the
-//!   first (null if none).
+//! - `barrier_escapes`: the number of escape episodes, an episode being a run of consecutive
+//!   controller periods in which some evaluation of the law (RK4 stages included) found
+//!   |s1| ≥ ε1 or |s2| ≥ ε2; `first_barrier_escape_s` the time of the first such evaluation
+//!   (null if none).
 
 use serde::{Deserialize, Serialize};
 

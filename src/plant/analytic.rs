@@ -46,12 +46,19 @@ impl AnalyticPlant {
     /// ẋ = f(t, x, Vm) of the 4-state model (see the type's doc).
     #[inline]
     pub fn derivative(&self, t: f64, x: &State, vm: f64) -> State {
+        self.derivative_with_tl(x, vm, self.disturbance.accel(t))
+    }
+
+    /// ẋ = f(x, Vm, TL) with the disturbance acceleration TL (rad/s²) given, so that RK4 stages
+    /// at the same time share one evaluation of it.
+    #[inline]
+    pub fn derivative_with_tl(&self, x: &State, vm: f64, tl: f64) -> State {
         let c = &self.coeff;
         let alpha = x[0] - x[2] - c.rest;
         let alpha_dot = x[1] - x[3];
         State::new(
             x[1],
-            c.a1 * alpha - c.df_link * alpha_dot + self.disturbance.accel(t),
+            c.a1 * alpha - c.df_link * alpha_dot + tl,
             x[3],
             c.b1 * alpha + c.df_hub * alpha_dot - c.f1 * x[3] + c.f2 * vm,
         )
@@ -66,10 +73,52 @@ where
     F: FnMut(f64, &V) -> V,
 {
     let k1 = f(t, x);
+    rk4_step_from(t, x, h, k1, f)
+}
+
+/// One classical RK4 step given its first stage k1 = f(t, x) (already evaluated by the caller,
+/// e.g. at the controller tick). The middle stages share the time t + h/2, so `f` may memoise
+/// time-only terms between them.
+#[inline]
+pub(crate) fn rk4_step_from<V, F>(t: f64, x: &V, h: f64, k1: V, mut f: F) -> V
+where
+    V: Copy + std::ops::Add<Output = V> + std::ops::Mul<f64, Output = V>,
+    F: FnMut(f64, &V) -> V,
+{
     let k2 = f(t + 0.5 * h, &(*x + k1 * (0.5 * h)));
     let k3 = f(t + 0.5 * h, &(*x + k2 * (0.5 * h)));
     let k4 = f(t + h, &(*x + k3 * h));
     *x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+}
+
+/// Memoises a function of time over consecutive calls at the same instant (the two middle RK4
+/// stages), so sin/cos-based terms are evaluated three times per step instead of four.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct TimeMemo<T: Copy> {
+    t: f64,
+    v: Option<T>,
+}
+
+impl<T: Copy> TimeMemo<T> {
+    pub(crate) fn new() -> Self {
+        TimeMemo {
+            t: f64::NAN,
+            v: None,
+        }
+    }
+
+    #[inline]
+    pub(crate) fn get(&mut self, t: f64, f: impl FnOnce(f64) -> T) -> T {
+        match self.v {
+            Some(v) if self.t == t => v,
+            _ => {
+                let v = f(t);
+                self.t = t;
+                self.v = Some(v);
+                v
+            }
+        }
+    }
 }
 
 impl Plant for AnalyticPlant {
@@ -87,9 +136,13 @@ impl Plant for AnalyticPlant {
 
     fn advance(&mut self, t0: f64, dt: f64, vm: f64) -> Result<()> {
         let h = dt / self.substeps as f64;
+        let mut tl = TimeMemo::new();
         for i in 0..self.substeps {
             let t = t0 + i as f64 * h;
-            self.x = rk4_step(t, &self.x, h, |t, x| self.derivative(t, x, vm));
+            self.x = rk4_step(t, &self.x, h, |t, x| {
+                let a = tl.get(t, |t| self.disturbance.accel(t));
+                self.derivative_with_tl(x, vm, a)
+            });
         }
         Ok(())
     }

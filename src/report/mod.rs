@@ -248,7 +248,7 @@ pub fn summary_table(rows: &[SummaryRow]) -> String {
     for r in rows {
         let m = &r.metrics;
         let esc = match m.first_barrier_escape_s {
-            Some(t) => format!("{} ({t:.5})", m.barrier_escapes),
+            Some(t) => format!("{} ({t:.6})", m.barrier_escapes),
             None => "0".into(),
         };
         let _ = writeln!(

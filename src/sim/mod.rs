@@ -24,7 +24,8 @@ use serde::{Deserialize, Serialize};
 use crate::control::{Controller, CtrlState, Eval, MAX_CTRL_STATES};
 use crate::error::Error;
 use crate::metrics::{Metrics, MetricsAcc, MetricsConfig};
-use crate::plant::{analytic::rk4_step, AnalyticPlant, Plant, State};
+use crate::plant::analytic::{rk4_step, rk4_step_from, TimeMemo};
+use crate::plant::{AnalyticPlant, Plant, State};
 use crate::reference::Reference;
 
 /// How controller and plant are coupled in time (see the module doc).
@@ -280,14 +281,21 @@ pub fn run_sampled(
         if k == cfg.ticks {
             break;
         }
-        // Controller states over [t_k, t_k + T], sample held.
+        // Controller states over [t_k, t_k + T], sample held. The tick's evaluation is the
+        // first RK4 stage of the first substep.
+        let mut rm = TimeMemo::new();
         for i in 0..cfg.substeps.max(1) {
             let ts = t + i as f64 * h;
-            z = rk4_step(ts, &z, h, |tt, zz: &CtrlState| {
-                let ev = controller.eval(tt, &x, &reference.sample(tt), zz);
+            let mut f = |tt, zz: &CtrlState| {
+                let ev = controller.eval(tt, &x, &rm.get(tt, |tt| reference.sample(tt)), zz);
                 books.check(tt, &ev);
                 ev.zdot
-            });
+            };
+            z = if i == 0 {
+                rk4_step_from(ts, &z, h, ev.zdot, f)
+            } else {
+                rk4_step(ts, &z, h, &mut f)
+            };
         }
         if let Err(e) = plant.advance(t, cfg.period, vm) {
             return books.finish(Some(e));
@@ -348,18 +356,35 @@ pub fn run_continuous(
         if k == cfg.ticks {
             break;
         }
+        // The tick's evaluation is the first RK4 stage of the first substep; time-only terms
+        // (reference, disturbance) are shared by the two middle stages.
+        let joint = |xdot: &State, zdot: &CtrlState| {
+            let mut d = Joint::zeros();
+            d.fixed_rows_mut::<4>(0).copy_from(xdot);
+            d.fixed_rows_mut::<MAX_CTRL_STATES>(4).copy_from(zdot);
+            d
+        };
+        let mut memo = TimeMemo::new();
         for i in 0..cfg.substeps.max(1) {
             let ts = t + i as f64 * h;
-            w = rk4_step(ts, &w, h, |tt, ww: &Joint| {
+            let mut f = |tt, ww: &Joint| {
                 let (x, z) = split(ww);
-                let ev = controller.eval(tt, &x, &reference.sample(tt), &z);
+                let (r, tl) = memo.get(tt, |tt| {
+                    (reference.sample(tt), plant.disturbance().accel(tt))
+                });
+                let ev = controller.eval(tt, &x, &r, &z);
                 books.check(tt, &ev);
-                let xdot = plant.derivative(tt, &x, saturate(ev.vm, cfg.saturation));
-                let mut d = Joint::zeros();
-                d.fixed_rows_mut::<4>(0).copy_from(&xdot);
-                d.fixed_rows_mut::<MAX_CTRL_STATES>(4).copy_from(&ev.zdot);
-                d
-            });
+                joint(
+                    &plant.derivative_with_tl(&x, saturate(ev.vm, cfg.saturation), tl),
+                    &ev.zdot,
+                )
+            };
+            w = if i == 0 {
+                let k1 = joint(&plant.derivative(t, &x, vm), &ev.zdot);
+                rk4_step_from(ts, &w, h, k1, f)
+            } else {
+                rk4_step(ts, &w, h, &mut f)
+            };
         }
         if let Some(stop) = books.end_period(cfg.on_escape) {
             return books.finish(Some(stop));
