@@ -55,34 +55,50 @@ fn halving_the_step_changes_headline_metrics_by_under_one_percent() {
 }
 
 /// The sampled-data loop (controller every T, voltage held) tends to the continuous loop as
-/// T → 0: the largest tip-angle gap over the first 2 s shrinks with every halving of T, and by
-/// at least a factor 2 per halving (the hold makes the gap at least O(T)).
+/// T → 0. With the default discrete-time controller (forward Euler on its states) the largest
+/// tip-angle gap over the first 2 s is first order in T: each halving divides it by 2 (accepted
+/// 1.8–2.2, the asymptotic regime), and it is below 1e-4° at the paper's 1e-5 s. Integrating the
+/// controller by RK4 against the held sample also converges, but from a gap ~1000× larger (its
+/// fast SMD states run a whole period against a stale measurement): shrinking by ≥ 2 per halving.
 #[test]
 fn sampled_loop_converges_to_continuous() {
+    use flexarm::sim::CtrlIntegrator;
     let base = scenario("paper_sine")
         .modified(|sp| sp.timing.duration_s = 2.0)
         .unwrap();
     let cont = base.run(&mut |_| {}).unwrap().trajectory;
-    let mut gaps = vec![];
-    for t in [1e-5, 5e-6, 2.5e-6] {
-        let s = base
-            .modified(|sp| {
-                sp.timing.coupling = Coupling::Sampled;
-                sp.timing.period_s = t;
-            })
-            .unwrap();
-        let tr = s.run(&mut |_| {}).unwrap().trajectory;
-        assert_eq!(tr.len(), cont.len());
-        let gap =
-            tr.y.iter()
-                .zip(&cont.y)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
-        gaps.push(gap.to_degrees());
-    }
-    println!("max |y_sampled − y_continuous| (deg) at T = 1e-5, 5e-6, 2.5e-6 s: {gaps:?}");
-    for w in gaps.windows(2) {
-        assert!(w[1] < w[0] / 2.0, "gaps {gaps:?}");
+    for integ in [CtrlIntegrator::Euler, CtrlIntegrator::Rk4] {
+        let mut gaps = vec![];
+        for t in [1e-5, 5e-6, 2.5e-6] {
+            let s = base
+                .modified(|sp| {
+                    sp.timing.coupling = Coupling::Sampled;
+                    sp.timing.controller_integrator = integ;
+                    sp.timing.period_s = t;
+                })
+                .unwrap();
+            let tr = s.run(&mut |_| {}).unwrap().trajectory;
+            assert_eq!(tr.len(), cont.len());
+            let gap =
+                tr.y.iter()
+                    .zip(&cont.y)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+            gaps.push(gap.to_degrees());
+        }
+        println!(
+            "{integ:?}: max |y_sampled − y_continuous| (deg) at T = 1e-5, 5e-6, 2.5e-6 s: {gaps:?}"
+        );
+        for w in gaps.windows(2) {
+            let ratio = w[0] / w[1];
+            match integ {
+                CtrlIntegrator::Euler => assert!(
+                    (1.8..2.2).contains(&ratio) && gaps[0] < 1e-4,
+                    "{integ:?}: {gaps:?}"
+                ),
+                CtrlIntegrator::Rk4 => assert!(ratio > 2.0, "{integ:?}: {gaps:?}"),
+            }
+        }
     }
 }
 

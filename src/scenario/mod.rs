@@ -15,7 +15,7 @@ use crate::metrics::MetricsConfig;
 use crate::model::{ArmDescription, ArmParams, Disturbance};
 use crate::plant::{AnalyticPlant, Plant, State};
 use crate::reference::Reference;
-use crate::sim::{self, Coupling, OnEscape, RunOutput, SimConfig};
+use crate::sim::{self, Coupling, CtrlIntegrator, OnEscape, RunOutput, SimConfig};
 
 /// The embedded default scenarios run by `flexarm` with no arguments (the paper's scenario I
 /// and II with well-posed references; DESIGN §3).
@@ -172,6 +172,12 @@ pub struct TimingSpec {
     pub period_s: f64,
     /// RK4 steps per period. Default 1.
     pub substeps: u32,
+    /// Sampled coupling only: how the controller's states are integrated over a period:
+    /// `euler` (default: z_{k+1} = z_k + T ż_k, the discrete-time law a real-time target runs;
+    /// at 1e-5 s it stays within 3e-5° of the continuous loop on the paper's sine) or `rk4`
+    /// (RK4 against the held sample; its fast SMD states then run a whole period against a
+    /// stale measurement, 0.024° off and s2 touching ε2 at 1e-5 s).
+    pub controller_integrator: CtrlIntegrator,
     /// Simulated time, s. Default 20 (the paper's figures).
     pub duration_s: f64,
     /// Accept an integration step above the controller's RK4 stability limit. Default false:
@@ -185,6 +191,7 @@ impl Default for TimingSpec {
             coupling: Coupling::Continuous,
             period_s: 1e-5,
             substeps: 1,
+            controller_integrator: CtrlIntegrator::Euler,
             duration_s: 20.0,
             allow_unstable_step: false,
         }
@@ -458,6 +465,7 @@ impl Scenario {
         let sim = SimConfig {
             period: t.period_s,
             substeps: t.substeps,
+            ctrl_integrator: t.controller_integrator,
             ticks,
             record_every,
             coupling: t.coupling,
@@ -476,13 +484,18 @@ impl Scenario {
         };
         // Controller (built once here to validate it).
         let ctrl = scenario.controller()?;
-        if let Some(hmax) = ctrl.max_stable_step() {
+        // RK4's real-axis stability limit is 2.785/|λ|, forward Euler's 2/|λ| (the continuous
+        // coupling always uses RK4; `controller_integrator` applies to the sampled one).
+        let euler =
+            t.coupling == Coupling::Sampled && t.controller_integrator == CtrlIntegrator::Euler;
+        let factor = if euler { 2.0 / 2.785 } else { 1.0 };
+        if let Some(hmax) = ctrl.max_stable_step().map(|h| h * factor) {
             let h = t.period_s / t.substeps as f64;
             if h > hmax && !t.allow_unstable_step {
                 return Err(bad(
                     "timing.period_s",
                     format!(
-                        "integration step {h:e} s (period_s / substeps) exceeds the {} controller's RK4 stability limit {hmax:.3e} s (its SMD's eigenvalue); use period_s ≤ {hmax:.2e}, more substeps, or set timing.allow_unstable_step = true",
+                        "integration step {h:e} s (period_s / substeps) exceeds the {} controller's stability limit {hmax:.3e} s with this integrator (its SMD's eigenvalue); use period_s ≤ {hmax:.2e}, more substeps, or set timing.allow_unstable_step = true",
                         ctrl.name()
                     ),
                 ));

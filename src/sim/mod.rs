@@ -7,8 +7,10 @@
 //! 3. saturate (if the scenario turns saturation on) to get the applied voltage;
 //! 4. record (metrics at every tick, the trajectory every `record_every`-th tick);
 //! 5. hold Vm_k while the plant advances over [t_k, t_k + T] (its own substeps), and integrate
-//!    the controller's internal states over the same interval with RK4 (`substeps` steps), the
-//!    sample x_k held and the reference evaluated at the stage times.
+//!    the controller's internal states over the same interval, the sample x_k held: by forward
+//!    Euler z_{k+1} = z_k + T ż(t_k, x_k, z_k) (default: the discrete-time law a real-time
+//!    target runs, one law evaluation per tick), or by RK4 with the reference at the stage
+//!    times ([`CtrlIntegrator`]).
 //!
 //! # Continuous coupling (analytic plant only)
 //! Plant and controller states form one ODE, integrated by RK4 with step T/substeps; the control
@@ -36,6 +38,17 @@ pub enum Coupling {
     Continuous,
 }
 
+/// How the sampled loop integrates the controller's internal states over a period.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CtrlIntegrator {
+    /// Classical RK4, `substeps` steps per period, sample held (4 law evaluations per step).
+    Rk4,
+    /// Forward Euler, `substeps` steps per period (1 law evaluation per step, the first reused
+    /// from the tick): stable for h ≤ 2/|λ|, i.e. 2e-5 s for the paper's SMD.
+    Euler,
+}
+
 /// What a barrier escape does to the run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -53,6 +66,8 @@ pub struct SimConfig {
     pub period: f64,
     /// RK4 steps per period (plant in sampled coupling; the joint ODE in continuous).
     pub substeps: u32,
+    /// Integrator of the controller's states in the sampled coupling.
+    pub ctrl_integrator: CtrlIntegrator,
     /// Number of periods; the run covers [0, ticks·T].
     pub ticks: u64,
     /// Record the trajectory every this many ticks (and at the last tick).
@@ -291,10 +306,11 @@ pub fn run_sampled(
                 books.check(tt, &ev);
                 ev.zdot
             };
-            z = if i == 0 {
-                rk4_step_from(ts, &z, h, ev.zdot, f)
-            } else {
-                rk4_step(ts, &z, h, &mut f)
+            z = match (cfg.ctrl_integrator, i) {
+                (CtrlIntegrator::Rk4, 0) => rk4_step_from(ts, &z, h, ev.zdot, f),
+                (CtrlIntegrator::Rk4, _) => rk4_step(ts, &z, h, &mut f),
+                (CtrlIntegrator::Euler, 0) => z + ev.zdot * h,
+                (CtrlIntegrator::Euler, _) => z + f(ts, &z) * h,
             };
         }
         if let Err(e) = plant.advance(t, cfg.period, vm) {
