@@ -30,12 +30,26 @@ pub struct BatchItem {
 }
 
 /// Runs `scenarios` in parallel and writes each into `<out>/<name>/`.
-pub fn run_batch(scenarios: &[Scenario], out: &Path, opts: &BatchOptions) -> Result<Vec<BatchItem>> {
-    let multi = MultiProgress::with_draw_target(if opts.progress { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() });
-    let style = ProgressStyle::with_template("{prefix:>24} [{bar:30}] {percent:>3}% {elapsed_precise} eta {eta}")
-        .expect("valid template")
-        .progress_chars("=> ");
-    let width = scenarios.iter().map(|s| s.spec.name.len()).max().unwrap_or(0);
+pub fn run_batch(
+    scenarios: &[Scenario],
+    out: &Path,
+    opts: &BatchOptions,
+) -> Result<Vec<BatchItem>> {
+    let multi = MultiProgress::with_draw_target(if opts.progress {
+        ProgressDrawTarget::stderr()
+    } else {
+        ProgressDrawTarget::hidden()
+    });
+    let style = ProgressStyle::with_template(
+        "{prefix:>24} [{bar:30}] {percent:>3}% {elapsed_precise} eta {eta}",
+    )
+    .expect("valid template")
+    .progress_chars("=> ");
+    let width = scenarios
+        .iter()
+        .map(|s| s.spec.name.len())
+        .max()
+        .unwrap_or(0);
     scenarios
         .par_iter()
         .map(|sc| {
@@ -68,7 +82,10 @@ fn item(sc: &Scenario, plant: &str, output: RunOutput) -> BatchItem {
         ));
     }
     if let Some(err) = &output.stopped {
-        notes.push(format!("{} ({plant}): run stopped early: {err}; outputs cover the run up to then", sc.spec.name));
+        notes.push(format!(
+            "{} ({plant}): run stopped early: {err}; outputs cover the run up to then",
+            sc.spec.name
+        ));
     }
     let status = match (&output.stopped, output.metrics.barrier_escapes) {
         (Some(_), _) => "stopped".to_string(),
@@ -78,7 +95,10 @@ fn item(sc: &Scenario, plant: &str, output: RunOutput) -> BatchItem {
     let row = SummaryRow {
         scenario: sc.spec.name.clone(),
         plant: plant.to_string(),
-        controller: sc.controller().map(|c| c.name().to_string()).unwrap_or_default(),
+        controller: sc
+            .controller()
+            .map(|c| c.name().to_string())
+            .unwrap_or_default(),
         metrics: output.metrics.clone(),
         status,
     };

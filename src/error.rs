@@ -9,10 +9,18 @@ use std::path::PathBuf;
 pub enum Error {
     /// A scenario file is malformed or holds a value outside its allowed range.
     #[error("{file}: {field}: {message}")]
-    Scenario { file: String, field: String, message: String },
+    Scenario {
+        file: String,
+        field: String,
+        message: String,
+    },
     /// A URDF description is malformed or describes an arm flexarm does not support.
     #[error("{file}: <{element}>: {message}")]
-    Urdf { file: String, element: String, message: String },
+    Urdf {
+        file: String,
+        element: String,
+        message: String,
+    },
     /// A file could not be read or written.
     #[error("{path}: {message}")]
     Io { path: PathBuf, message: String },
@@ -20,7 +28,9 @@ pub enum Error {
     #[error("non-finite {what} at t = {t:.6} s")]
     NonFinite { t: f64, what: String },
     /// A barrier sliding variable left its band and the policy is `stop`.
-    #[error("barrier escape: |{which}| reached {ratio:.4} of its band at t = {t:.6} s (policy: stop)")]
+    #[error(
+        "barrier escape: |{which}| reached {ratio:.4} of its band at t = {t:.6} s (policy: stop)"
+    )]
     BarrierEscape { t: f64, which: String, ratio: f64 },
     /// Wrong use of the command line or of the library API.
     #[error("{0}")]
@@ -37,15 +47,26 @@ impl Error {
     }
 
     pub(crate) fn io(path: impl Into<PathBuf>, err: impl std::fmt::Display) -> Self {
-        Error::Io { path: path.into(), message: err.to_string() }
+        Error::Io {
+            path: path.into(),
+            message: err.to_string(),
+        }
     }
 
     pub(crate) fn scenario(file: &str, field: &str, message: impl Into<String>) -> Self {
-        Error::Scenario { file: file.to_string(), field: field.to_string(), message: message.into() }
+        Error::Scenario {
+            file: file.to_string(),
+            field: field.to_string(),
+            message: message.into(),
+        }
     }
 
     pub(crate) fn urdf(file: &str, element: &str, message: impl Into<String>) -> Self {
-        Error::Urdf { file: file.to_string(), element: element.to_string(), message: message.into() }
+        Error::Urdf {
+            file: file.to_string(),
+            element: element.to_string(),
+            message: message.into(),
+        }
     }
 }
 

@@ -51,10 +51,12 @@ struct Common {
 #[derive(Subcommand)]
 enum Command {
     /// Run scenario files (TOML; a folder runs every *.toml in it).
-    #[command(long_about = "Run scenario files (TOML). A folder runs every *.toml in it, sorted by name. \
+    #[command(
+        long_about = "Run scenario files (TOML). A folder runs every *.toml in it, sorted by name. \
 All files are parsed and checked before any run starts: a bad file stops with exit code 2 and an \
 error naming the file, the field and what is allowed. Runs go in parallel; each writes \
-<out>/<name>/{scenario.toml, trajectory.csv, metrics.json, *.png}. See scenarios/README.md for every field.")]
+<out>/<name>/{scenario.toml, trajectory.csv, metrics.json, *.png}. See scenarios/README.md for every field."
+    )]
     Run {
         /// Scenario files or folders.
         #[arg(required = true)]
@@ -85,26 +87,40 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
         Some(Command::Run { scenarios }) => {
             let files = collect_files(scenarios)?;
             if files.is_empty() {
-                return Err(Error::Usage("no scenario files found (give .toml files or folders holding them)".into()));
+                return Err(Error::Usage(
+                    "no scenario files found (give .toml files or folders holding them)".into(),
+                ));
             }
-            files.iter().map(|f| Scenario::from_file(f)).collect::<Result<Vec<_>>>()?
+            files
+                .iter()
+                .map(|f| Scenario::from_file(f))
+                .collect::<Result<Vec<_>>>()?
         }
     };
     let mut names = std::collections::HashSet::new();
     for s in &scenarios {
         if !names.insert(&s.spec.name) {
-            return Err(Error::Usage(format!("two scenarios share the name '{}' and would write the same folder; rename one", s.spec.name)));
+            return Err(Error::Usage(format!(
+                "two scenarios share the name '{}' and would write the same folder; rename one",
+                s.spec.name
+            )));
         }
     }
     run_and_report(&scenarios, &cli.common)
 }
 
 fn run_and_report(scenarios: &[Scenario], common: &Common) -> Result<ExitCode> {
-    let opts = BatchOptions { progress: !common.quiet, plots: common.no_plots.then_some(false) };
+    let opts = BatchOptions {
+        progress: !common.quiet,
+        plots: common.no_plots.then_some(false),
+    };
     let items = run_batch(scenarios, &common.out, &opts)?;
     let rows: Vec<_> = items.iter().map(|i| i.row.clone()).collect();
     let table = summary_table(&rows);
-    write_atomic(&common.out.join("summary.md"), format!("# flexarm summary\n\n{table}").as_bytes())?;
+    write_atomic(
+        &common.out.join("summary.md"),
+        format!("# flexarm summary\n\n{table}").as_bytes(),
+    )?;
     println!("{table}");
     let mut failed = false;
     for i in &items {
@@ -113,6 +129,14 @@ fn run_and_report(scenarios: &[Scenario], common: &Common) -> Result<ExitCode> {
         }
         failed |= i.output.stopped.is_some();
     }
-    println!("results: {}/<scenario>/ (scenario.toml, trajectory.csv, metrics.json, *.png); table: {}", common.out.display(), common.out.join("summary.md").display());
-    Ok(if failed { ExitCode::from(1) } else { ExitCode::SUCCESS })
+    println!(
+        "results: {}/<scenario>/ (scenario.toml, trajectory.csv, metrics.json, *.png); table: {}",
+        common.out.display(),
+        common.out.join("summary.md").display()
+    );
+    Ok(if failed {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
 }

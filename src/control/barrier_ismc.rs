@@ -124,7 +124,12 @@ fn barrier(s: f64, eps: f64, lambda: f64, kappa: f64) -> (f64, bool) {
 
 impl BarrierIsmc {
     pub fn new(gains: BarrierIsmcGains, nominal: Coefficients, smd_start: SmdStart) -> Self {
-        BarrierIsmc { gains, nominal, smd_start, barrier_clamp: 0.999 }
+        BarrierIsmc {
+            gains,
+            nominal,
+            smd_start,
+            barrier_clamp: 0.999,
+        }
     }
 
     /// Virtual control u and its link-loop pieces (e1, e2, s1, escaped) at (x, r, z1).
@@ -159,7 +164,8 @@ impl Controller for BarrierIsmc {
             let vc = x[0] - x[2];
             let e2_dot = n.a1 * vc - r.xd_ddot;
             let s1_dot = e2_dot + g.c1 * e1 + g.c2 * e2;
-            let u_dot = (r.xd_dddot - g.c1 * e2 - g.c2 * e2_dot - g.lambda1 / g.eps1 * s1_dot) / n.a1;
+            let u_dot =
+                (r.xd_dddot - g.c1 * e2 - g.c2 * e2_dot - g.lambda1 / g.eps1 * s1_dot) / n.a1;
             z[ETA] = u;
             z[VO] = u_dot;
         }
@@ -191,7 +197,12 @@ impl Controller for BarrierIsmc {
         zdot[Z2] = g.c3 * e3 + g.c4 * e4;
         zdot[ETA] = phi;
         zdot[VO] = (-z[VO] + phi) / g.tau_o;
-        Eval { vm, zdot, s: [s1, s2], escaped: [esc1, esc2] }
+        Eval {
+            vm,
+            zdot,
+            s: [s1, s2],
+            escaped: [esc1, esc2],
+        }
     }
 
     fn bands(&self) -> Option<[f64; 2]> {
@@ -212,19 +223,32 @@ mod tests {
     use crate::model::ArmParams;
 
     fn ctrl(start: SmdStart) -> BarrierIsmc {
-        BarrierIsmc::new(BarrierIsmcGains::default(), ArmParams::paper().coefficients(), start)
+        BarrierIsmc::new(
+            BarrierIsmcGains::default(),
+            ArmParams::paper().coefficients(),
+            start,
+        )
     }
 
     /// The integral states start so that s1(0) = s2(0) = 0: no reaching phase (DESIGN §3).
     #[test]
     fn initial_states_put_both_surfaces_at_zero() {
         let x = State::new(0.01, 0.2, -0.03, 0.5);
-        let r = RefSample { xd: 0.1, xd_dot: 0.3, xd_ddot: -0.2, xd_dddot: 0.7 };
+        let r = RefSample {
+            xd: 0.1,
+            xd_dot: 0.3,
+            xd_ddot: -0.2,
+            xd_dddot: 0.7,
+        };
         for start in [SmdStart::Zero, SmdStart::Consistent] {
             let c = ctrl(start);
             let z = c.init(0.0, &x, &r);
             let e = c.eval(0.0, &x, &r, &z);
-            assert!(e.s[0].abs() < 1e-15 && e.s[1].abs() < 1e-12, "{start:?}: s = {:?}", e.s);
+            assert!(
+                e.s[0].abs() < 1e-15 && e.s[1].abs() < 1e-12,
+                "{start:?}: s = {:?}",
+                e.s
+            );
         }
     }
 
@@ -238,7 +262,12 @@ mod tests {
         let c = ctrl(SmdStart::Consistent);
         let n = c.nominal;
         let x = State::new(0.02, 0.1, 0.01, -0.4);
-        let reference = crate::reference::Reference::Sine { amplitude: 0.6, freq_hz: 0.1, phase: 0.3, onset: 0.0 };
+        let reference = crate::reference::Reference::Sine {
+            amplitude: 0.6,
+            freq_hz: 0.1,
+            phase: 0.3,
+            onset: 0.0,
+        };
         let z0 = c.init(0.0, &x, &reference.sample(0.0));
         let e = c.eval(0.0, &x, &reference.sample(0.0), &z0);
         assert!(e.zdot[ETA].abs() < 1e-9);
@@ -254,7 +283,11 @@ mod tests {
         };
         let h = 1e-9;
         let fd = (u_at(h) - u_at(-h)) / (2.0 * h);
-        assert!(((z0[VO] - fd) / fd).abs() < 1e-5, "vo(0) = {} vs du/dt = {fd}", z0[VO]);
+        assert!(
+            ((z0[VO] - fd) / fd).abs() < 1e-5,
+            "vo(0) = {} vs du/dt = {fd}",
+            z0[VO]
+        );
     }
 
     /// At |s| ≥ ε the evaluation is flagged and the barrier term is the clamped finite value
@@ -266,6 +299,9 @@ mod tests {
         let (v, esc) = barrier(-0.01, 0.01, 1.0, 0.999);
         assert!(esc && v > 0.0);
         let (v, esc) = barrier(0.005, 0.01, 1.0, 0.999);
-        assert!(!esc && (v + 1.0).abs() < 1e-12, "inside: −λ s/(ε−|s|) = −1 at s = ε/2");
+        assert!(
+            !esc && (v + 1.0).abs() < 1e-12,
+            "inside: −λ s/(ε−|s|) = −1 at s = ε/2"
+        );
     }
 }

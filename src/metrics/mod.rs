@@ -33,7 +33,10 @@ impl Default for MetricsConfig {
     /// 0.5 s and 1 s: after the smoothed references' onset transient (Tr = 1 s) has passed its
     /// steepest part, as the paper's zoomed figures do.
     fn default() -> Self {
-        MetricsConfig { e1_after: 0.5, alpha_after: 1.0 }
+        MetricsConfig {
+            e1_after: 0.5,
+            alpha_after: 1.0,
+        }
     }
 }
 
@@ -74,20 +77,38 @@ impl Metrics {
         let opt = |v: Option<f64>| v.map_or(Value::Null, num);
         vec![
             ("max_abs_e1_deg".into(), num(self.max_abs_e1_deg)),
-            (format!("max_abs_e1_deg_after_{}s", key_seconds(self.config.e1_after)), num(self.max_abs_e1_deg_after)),
+            (
+                format!(
+                    "max_abs_e1_deg_after_{}s",
+                    key_seconds(self.config.e1_after)
+                ),
+                num(self.max_abs_e1_deg_after),
+            ),
             ("rms_e1_deg".into(), num(self.rms_e1_deg)),
             ("iae_e1".into(), num(self.iae_e1)),
             ("ise_e1".into(), num(self.ise_e1)),
             ("itae_e1".into(), num(self.itae_e1)),
             ("max_abs_alpha_deg".into(), num(self.max_abs_alpha_deg)),
-            (format!("max_abs_alpha_deg_after_{}s", key_seconds(self.config.alpha_after)), num(self.max_abs_alpha_deg_after)),
+            (
+                format!(
+                    "max_abs_alpha_deg_after_{}s",
+                    key_seconds(self.config.alpha_after)
+                ),
+                num(self.max_abs_alpha_deg_after),
+            ),
             ("max_abs_vm".into(), num(self.max_abs_vm)),
-            ("vm_total_variation_per_s".into(), num(self.vm_total_variation_per_s)),
+            (
+                "vm_total_variation_per_s".into(),
+                num(self.vm_total_variation_per_s),
+            ),
             ("vm_energy".into(), num(self.vm_energy)),
             ("max_abs_s1_ratio".into(), opt(self.max_abs_s1_ratio)),
             ("max_abs_s2_ratio".into(), opt(self.max_abs_s2_ratio)),
             ("barrier_escapes".into(), Value::from(self.barrier_escapes)),
-            ("first_barrier_escape_s".into(), opt(self.first_barrier_escape_s)),
+            (
+                "first_barrier_escape_s".into(),
+                opt(self.first_barrier_escape_s),
+            ),
             ("duration_s".into(), num(self.duration)),
         ]
     }
@@ -95,7 +116,9 @@ impl Metrics {
     /// `metrics.json`'s text: one object, keys in [`Metrics::entries`] order.
     pub fn to_json(&self) -> String {
         let map: serde_json::Map<String, serde_json::Value> = self.entries().into_iter().collect();
-        serde_json::to_string_pretty(&serde_json::Value::Object(map)).expect("a JSON map serialises") + "\n"
+        serde_json::to_string_pretty(&serde_json::Value::Object(map))
+            .expect("a JSON map serialises")
+            + "\n"
     }
 }
 
@@ -227,23 +250,48 @@ mod tests {
     fn metrics_on_sine_have_closed_forms() {
         let (a_deg, v) = (2.0f64, 3.0f64);
         let n = 20_000;
-        let mut acc = MetricsAcc::new(MetricsConfig { e1_after: 0.5, alpha_after: 0.9 }, true);
+        let mut acc = MetricsAcc::new(
+            MetricsConfig {
+                e1_after: 0.5,
+                alpha_after: 0.9,
+            },
+            true,
+        );
         for k in 0..=n {
             let t = k as f64 / n as f64;
             let e1 = a_deg.to_radians() * (2.0 * PI * t).sin();
-            acc.push(t, e1, 0.5 * e1, v * (2.0 * PI * t).cos(), [0.1 * t, -0.2 * t]);
+            acc.push(
+                t,
+                e1,
+                0.5 * e1,
+                v * (2.0 * PI * t).cos(),
+                [0.1 * t, -0.2 * t],
+            );
         }
         let m = acc.finish();
-        let close = |got: f64, want: f64, what: &str| assert!(((got - want) / want).abs() < 1e-5, "{what}: {got} vs {want}");
+        let close = |got: f64, want: f64, what: &str| {
+            assert!(
+                ((got - want) / want).abs() < 1e-5,
+                "{what}: {got} vs {want}"
+            )
+        };
         close(m.max_abs_e1_deg, a_deg, "max e1");
-        close(m.max_abs_e1_deg_after, a_deg, "max e1 after 0.5 s (the trough at 0.75 s)");
+        close(
+            m.max_abs_e1_deg_after,
+            a_deg,
+            "max e1 after 0.5 s (the trough at 0.75 s)",
+        );
         close(m.iae_e1, a_deg * 2.0 / PI, "IAE");
         close(m.ise_e1, a_deg * a_deg / 2.0, "ISE");
         close(m.rms_e1_deg, a_deg / 2f64.sqrt(), "RMS");
         close(m.itae_e1, a_deg / PI, "ITAE");
         close(m.max_abs_alpha_deg, a_deg / 2.0, "max alpha");
         // After 0.9 s, |sin(2πt)| peaks at t = 0.9: sin(1.8π) = −0.5878.
-        close(m.max_abs_alpha_deg_after, a_deg / 2.0 * (1.8 * PI).sin().abs(), "max alpha after 0.9 s");
+        close(
+            m.max_abs_alpha_deg_after,
+            a_deg / 2.0 * (1.8 * PI).sin().abs(),
+            "max alpha after 0.9 s",
+        );
         close(m.max_abs_vm, v, "max Vm");
         close(m.vm_total_variation_per_s, 4.0 * v, "TV");
         close(m.vm_energy, v * v / 2.0, "Vm energy");
@@ -271,7 +319,10 @@ mod tests {
         assert_eq!(m.first_barrier_escape_s, Some(0.3));
         assert_eq!(m.max_abs_s1_ratio, None);
         let json = m.to_json();
-        assert!(json.contains("\"max_abs_e1_deg_after_0p5s\"") && json.contains("\"max_abs_alpha_deg_after_1s\""));
+        assert!(
+            json.contains("\"max_abs_e1_deg_after_0p5s\"")
+                && json.contains("\"max_abs_alpha_deg_after_1s\"")
+        );
         assert!(json.contains("\"max_abs_s1_ratio\": null"));
     }
 }

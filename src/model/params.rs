@@ -71,7 +71,10 @@ impl ArmParams {
     /// uncertainty is `scale` = 0.8 and 1.2). Only the true plant is scaled; controllers keep
     /// the nominal parameters.
     pub fn with_stiffness_scale(&self, scale: f64) -> Self {
-        ArmParams { ks: self.ks * scale, ..self.clone() }
+        ArmParams {
+            ks: self.ks * scale,
+            ..self.clone()
+        }
     }
 
     /// Motor torque on the hub, N m: τ = ηm ηg Kt Kg (Vm − Kg Km θ̇) / Rm (paper Eq. 3),
@@ -134,7 +137,11 @@ pub struct Disturbance {
 
 impl Disturbance {
     /// No disturbance.
-    pub const NONE: Disturbance = Disturbance { amplitude: 0.0, omega: 0.0, phase: 0.0 };
+    pub const NONE: Disturbance = Disturbance {
+        amplitude: 0.0,
+        omega: 0.0,
+        phase: 0.0,
+    };
 
     /// TL(t) in rad/s².
     #[inline]

@@ -130,7 +130,11 @@ impl ArmDescription {
             .map_err(|e| Error::urdf(source, "robot", format!("malformed XML: {e}")))?;
         let robot_el = doc.root_element();
         if robot_el.tag_name().name() != "robot" {
-            return Err(Error::urdf(source, robot_el.tag_name().name(), "the root element must be <robot>"));
+            return Err(Error::urdf(
+                source,
+                robot_el.tag_name().name(),
+                "the root element must be <robot>",
+            ));
         }
         let ext = Extensions::read(&doc, source)?;
         let robot = urdf_rs::read_from_string(text)
@@ -146,7 +150,10 @@ impl ArmDescription {
             })
         };
         let motor_j = find_joint(&ext.motor_joint, "motor joint in <flexarm:motor joint=...>")?;
-        let flex_j = find_joint(&ext.spring_joint, "spring joint in <flexarm:spring joint=...>")?;
+        let flex_j = find_joint(
+            &ext.spring_joint,
+            "spring joint in <flexarm:spring joint=...>",
+        )?;
         let motor = joint_desc(motor_j, &ext, source)?;
         let flex = joint_desc(flex_j, &ext, source)?;
 
@@ -171,14 +178,25 @@ impl ArmDescription {
 
         let body = |name: &str| -> Result<BodyDesc> {
             let link = robot.links.iter().find(|l| l.name == name).ok_or_else(|| {
-                Error::urdf(source, "link", format!("no <link name=\"{name}\"> although a joint names it; add the link"))
+                Error::urdf(
+                    source,
+                    "link",
+                    format!("no <link name=\"{name}\"> although a joint names it; add the link"),
+                )
             })?;
             body_desc(link, source)
         };
         let hub = body(&motor.child)?;
         let arm = body(&flex.child)?;
         if !robot.links.iter().any(|l| l.name == motor.parent) {
-            return Err(Error::urdf(source, "link", format!("no <link name=\"{}\"> (the motor joint's parent); add it", motor.parent)));
+            return Err(Error::urdf(
+                source,
+                "link",
+                format!(
+                    "no <link name=\"{}\"> (the motor joint's parent); add it",
+                    motor.parent
+                ),
+            ));
         }
 
         let beq = motor_j.dynamics.as_ref().map_or(0.0, |d| d.damping);
@@ -253,7 +271,9 @@ impl Extensions {
         let line = |n: roxmltree::Node| doc.text_pos_at(n.range().start).row;
         let find_ext = |name: &str| -> Result<roxmltree::Node> {
             let mut it = doc.root_element().children().filter(|n| {
-                n.is_element() && n.tag_name().name() == name && n.tag_name().namespace() == Some(FLEXARM_NS)
+                n.is_element()
+                    && n.tag_name().name() == name
+                    && n.tag_name().namespace() == Some(FLEXARM_NS)
             });
             let first = it.next().ok_or_else(|| {
                 Error::urdf(
@@ -268,23 +288,43 @@ impl Extensions {
                 return Err(Error::urdf(
                     source,
                     &format!("flexarm:{name}"),
-                    format!("given twice (lines {} and {}); keep one", line(first), line(second)),
+                    format!(
+                        "given twice (lines {} and {}); keep one",
+                        line(first),
+                        line(second)
+                    ),
                 ));
             }
             Ok(first)
         };
         // A number attribute that must be present, finite and inside `ok`.
-        let num = |n: roxmltree::Node, attr: &str, unit: &str, ok: &dyn Fn(f64) -> bool, rule: &str| -> Result<f64> {
+        let num = |n: roxmltree::Node,
+                   attr: &str,
+                   unit: &str,
+                   ok: &dyn Fn(f64) -> bool,
+                   rule: &str|
+         -> Result<f64> {
             let el = format!("flexarm:{} {attr}= (line {})", n.tag_name().name(), line(n));
             let raw = n.attribute(attr).ok_or_else(|| {
-                Error::urdf(source, &el, format!("missing attribute {attr}: give it in {unit}, {rule}"))
+                Error::urdf(
+                    source,
+                    &el,
+                    format!("missing attribute {attr}: give it in {unit}, {rule}"),
+                )
             })?;
-            let v: f64 = raw
-                .trim()
-                .parse()
-                .map_err(|_| Error::urdf(source, &el, format!("'{raw}' is not a number ({unit}, {rule})")))?;
+            let v: f64 = raw.trim().parse().map_err(|_| {
+                Error::urdf(
+                    source,
+                    &el,
+                    format!("'{raw}' is not a number ({unit}, {rule})"),
+                )
+            })?;
             if !(v.is_finite() && ok(v)) {
-                return Err(Error::urdf(source, &el, format!("{v} {unit}: must be {rule}")));
+                return Err(Error::urdf(
+                    source,
+                    &el,
+                    format!("{v} {unit}: must be {rule}"),
+                ));
             }
             Ok(v)
         };
@@ -325,15 +365,30 @@ impl Extensions {
             })?;
         let act = trans
             .children()
-            .find(|c| c.is_element() && c.tag_name().name() == "actuator" && actuator.is_none_or(|a| c.attribute("name") == Some(a)))
+            .find(|c| {
+                c.is_element()
+                    && c.tag_name().name() == "actuator"
+                    && actuator.is_none_or(|a| c.attribute("name") == Some(a))
+            })
             .ok_or_else(|| {
                 Error::urdf(
                     source,
-                    &format!("transmission name=\"{}\"", trans.attribute("name").unwrap_or("")),
-                    format!("no <actuator{}> in it; add one with <mechanicalReduction>", actuator.map(|a| format!(" name=\"{a}\"")).unwrap_or_default()),
+                    &format!(
+                        "transmission name=\"{}\"",
+                        trans.attribute("name").unwrap_or("")
+                    ),
+                    format!(
+                        "no <actuator{}> in it; add one with <mechanicalReduction>",
+                        actuator
+                            .map(|a| format!(" name=\"{a}\""))
+                            .unwrap_or_default()
+                    ),
                 )
             })?;
-        let red_el = format!("transmission name=\"{}\"><mechanicalReduction", trans.attribute("name").unwrap_or(""));
+        let red_el = format!(
+            "transmission name=\"{}\"><mechanicalReduction",
+            trans.attribute("name").unwrap_or("")
+        );
         let red_text = act
             .children()
             .find(|c| c.is_element() && c.tag_name().name() == "mechanicalReduction")
@@ -344,13 +399,25 @@ impl Extensions {
             .parse()
             .ok()
             .filter(|v: &f64| v.is_finite() && *v > 0.0)
-            .ok_or_else(|| Error::urdf(source, &red_el, format!("'{}' : the gear ratio must be a number > 0", red_text.trim())))?;
+            .ok_or_else(|| {
+                Error::urdf(
+                    source,
+                    &red_el,
+                    format!(
+                        "'{}' : the gear ratio must be a number > 0",
+                        red_text.trim()
+                    ),
+                )
+            })?;
 
         let joints_with_limit = doc
             .root_element()
             .children()
             .filter(|n| n.is_element() && n.tag_name().name() == "joint")
-            .filter(|j| j.children().any(|c| c.is_element() && c.tag_name().name() == "limit"))
+            .filter(|j| {
+                j.children()
+                    .any(|c| c.is_element() && c.tag_name().name() == "limit")
+            })
             .filter_map(|j| j.attribute("name").map(str::to_string))
             .collect();
 
@@ -413,7 +480,11 @@ fn joint_desc(j: &urdf_rs::Joint, ext: &Extensions, source: &str) -> Result<Join
     let a = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
     let n = a.norm();
     if !(n.is_finite() && n > 1e-12) {
-        return Err(Error::urdf(source, &format!("{el}><axis"), "the axis is zero: give a direction such as xyz=\"0 0 1\""));
+        return Err(Error::urdf(
+            source,
+            &format!("{el}><axis"),
+            "the axis is zero: give a direction such as xyz=\"0 0 1\"",
+        ));
     }
     Ok(JointDesc {
         name: j.name.clone(),
@@ -455,10 +526,16 @@ fn body_desc(link: &urdf_rs::Link, source: &str) -> Result<BodyDesc> {
     let el = format!("link name=\"{}\"><inertial", link.name);
     let m = link.inertial.mass.value;
     if !(m.is_finite() && m > 0.0) {
-        return Err(Error::urdf(source, &format!("{el}><mass"), format!("mass = {m} kg: a moving link needs a mass > 0")));
+        return Err(Error::urdf(
+            source,
+            &format!("{el}><mass"),
+            format!("mass = {m} kg: a moving link needs a mass > 0"),
+        ));
     }
     let i = &link.inertial.inertia;
-    let local = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
+    let local = Matrix3::new(
+        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+    );
     // Positive definite ⇔ a Cholesky factor exists; this rejects zero or negative moments.
     if local.iter().any(|v| !v.is_finite()) || local.cholesky().is_none() {
         return Err(Error::urdf(
@@ -494,8 +571,15 @@ mod tests {
         let paper = ArmParams::paper();
         let rel = |a: f64, b: f64| ((a - b) / b).abs();
         assert!(rel(p.jeq, paper.jeq) < 1e-9, "Jeq {}", p.jeq);
-        assert!(rel(p.jarm, paper.jarm) < 1e-9, "Jarm {} (off-axis COM + parallel axis)", p.jarm);
-        assert_eq!((p.beq, p.ks, p.km, p.kg, p.kt, p.rm, p.eta_m, p.eta_g), (0.015, 1.3, 0.0077, 70.0, 0.00767, 2.6, 0.69, 0.90));
+        assert!(
+            rel(p.jarm, paper.jarm) < 1e-9,
+            "Jarm {} (off-axis COM + parallel axis)",
+            p.jarm
+        );
+        assert_eq!(
+            (p.beq, p.ks, p.km, p.kg, p.kt, p.rm, p.eta_m, p.eta_g),
+            (0.015, 1.3, 0.0077, 70.0, 0.00767, 2.6, 0.69, 0.90)
+        );
         let c = p.coefficients();
         // DESIGN §2, computed by hand: a1 = −1.3/0.0033, b1 = 1.3/0.0018,
         // F1 = (0.015·2.6 + 0.69·0.9·0.00767·0.0077·4900)/(0.0018·2.6), F2 = 0.69·0.9·0.00767·70/(0.0018·2.6).
@@ -503,15 +587,28 @@ mod tests {
         let f2 = 0.69 * 0.9 * 0.00767 * 70.0 / (0.0018 * 2.6);
         assert!(rel(c.a1, -393.939_393_939_393_9) < 1e-9, "a1 {}", c.a1);
         assert!(rel(c.b1, 722.222_222_222_222_2) < 1e-9, "b1 {}", c.b1);
-        assert!(rel(c.f1, f1) < 1e-9 && rel(c.f1, 46.7330) < 1e-5, "F1 {}", c.f1);
-        assert!(rel(c.f2, f2) < 1e-9 && rel(c.f2, 71.2425) < 1e-5, "F2 {}", c.f2);
+        assert!(
+            rel(c.f1, f1) < 1e-9 && rel(c.f1, 46.7330) < 1e-5,
+            "F1 {}",
+            c.f1
+        );
+        assert!(
+            rel(c.f2, f2) < 1e-9 && rel(c.f2, 71.2425) < 1e-5,
+            "F2 {}",
+            c.f2
+        );
     }
 
     /// Parallel-axis theorem against a case with a known answer: a point-like mass 2 kg at
     /// (3, 4, 0) m turning about z has I = 2·25 = 50 kg m²; about x it has 2·16 = 32.
     #[test]
     fn inertia_about_axis_is_parallel_axis_theorem() {
-        let b = BodyDesc { name: "p".into(), mass: 2.0, com: Vector3::new(3.0, 4.0, 0.0), inertia: Matrix3::zeros() };
+        let b = BodyDesc {
+            name: "p".into(),
+            mass: 2.0,
+            com: Vector3::new(3.0, 4.0, 0.0),
+            inertia: Matrix3::zeros(),
+        };
         assert!((b.inertia_about_axis(&Vector3::z()) - 50.0).abs() < 1e-12);
         assert!((b.inertia_about_axis(&Vector3::x()) - 32.0).abs() < 1e-12);
     }

@@ -25,7 +25,12 @@ pub struct AnalyticPlant {
 impl AnalyticPlant {
     /// A plant at rest at x = 0. `substeps` ≥ 1 RK4 steps per call to `advance`.
     pub fn new(coeff: Coefficients, disturbance: Disturbance, substeps: u32) -> Self {
-        AnalyticPlant { coeff, disturbance, substeps: substeps.max(1), x: State::zeros() }
+        AnalyticPlant {
+            coeff,
+            disturbance,
+            substeps: substeps.max(1),
+            x: State::zeros(),
+        }
     }
 
     /// The true coefficients this plant integrates.
@@ -171,7 +176,10 @@ mod tests {
         let (e1, e2, e3) = (err(4e-3), err(2e-3), err(1e-3));
         for (a, b) in [(e1, e2), (e2, e3)] {
             let ratio = a / b;
-            assert!((14.0..18.0).contains(&ratio), "error ratio {ratio} (errors {e1:e} {e2:e} {e3:e})");
+            assert!(
+                (14.0..18.0).contains(&ratio),
+                "error ratio {ratio} (errors {e1:e} {e2:e} {e3:e})"
+            );
         }
     }
 }

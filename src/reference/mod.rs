@@ -18,13 +18,22 @@ pub struct RefSample {
 pub enum Reference {
     /// xd(t) = S(t/Tr) · A sin(2π f t + φ), S the C4 onset window (DESIGN §3), or S ≡ 1 when
     /// `onset` = 0 (the paper's raw sine).
-    Sine { amplitude: f64, freq_hz: f64, phase: f64, onset: f64 },
+    Sine {
+        amplitude: f64,
+        freq_hz: f64,
+        phase: f64,
+        onset: f64,
+    },
     /// Square wave of amplitude A and period P: +A on [0, P/2), −A on [P/2, P), …;
     /// ẋd = ẍd = 0 between switches (the paper's raw square; its jumps are not differentiated).
     Square { amplitude: f64, period: f64 },
     /// The square wave above through the critically damped prefilter ωf⁴/(s + ωf)⁴, starting
     /// at rest at t = 0 (so the first switch is the step 0 → +A at t = 0) (DESIGN §3).
-    PrefilteredSquare { amplitude: f64, period: f64, omega_f: f64 },
+    PrefilteredSquare {
+        amplitude: f64,
+        period: f64,
+        omega_f: f64,
+    },
 }
 
 /// C4 onset window S(x) = 126x⁵ − 420x⁶ + 540x⁷ − 315x⁸ + 70x⁹ on [0, 1), 1 after, 0 before:
@@ -75,15 +84,35 @@ impl Reference {
     /// xd and its derivatives at time `t` (s).
     pub fn sample(&self, t: f64) -> RefSample {
         match *self {
-            Reference::Sine { amplitude, freq_hz, phase, onset } => {
+            Reference::Sine {
+                amplitude,
+                freq_hz,
+                phase,
+                onset,
+            } => {
                 let w = 2.0 * PI * freq_hz;
                 let (sn, cs) = (w * t + phase).sin_cos();
-                let g = [amplitude * sn, amplitude * w * cs, -amplitude * w * w * sn, -amplitude * w * w * w * cs];
+                let g = [
+                    amplitude * sn,
+                    amplitude * w * cs,
+                    -amplitude * w * w * sn,
+                    -amplitude * w * w * w * cs,
+                ];
                 if onset <= 0.0 || t >= onset {
-                    return RefSample { xd: g[0], xd_dot: g[1], xd_ddot: g[2], xd_dddot: g[3] };
+                    return RefSample {
+                        xd: g[0],
+                        xd_dot: g[1],
+                        xd_ddot: g[2],
+                        xd_dddot: g[3],
+                    };
                 }
                 let s = onset_window(t / onset);
-                let s = [s[0], s[1] / onset, s[2] / (onset * onset), s[3] / onset.powi(3)];
+                let s = [
+                    s[0],
+                    s[1] / onset,
+                    s[2] / (onset * onset),
+                    s[3] / onset.powi(3),
+                ];
                 // Leibniz rule for (S g)^(n).
                 RefSample {
                     xd: s[0] * g[0],
@@ -94,10 +123,23 @@ impl Reference {
             }
             Reference::Square { amplitude, period } => {
                 let phase = (t / period).rem_euclid(1.0);
-                let xd = if t < 0.0 { 0.0 } else if phase < 0.5 { amplitude } else { -amplitude };
-                RefSample { xd, ..Default::default() }
+                let xd = if t < 0.0 {
+                    0.0
+                } else if phase < 0.5 {
+                    amplitude
+                } else {
+                    -amplitude
+                };
+                RefSample {
+                    xd,
+                    ..Default::default()
+                }
             }
-            Reference::PrefilteredSquare { amplitude, period, omega_f } => {
+            Reference::PrefilteredSquare {
+                amplitude,
+                period,
+                omega_f,
+            } => {
                 if t < 0.0 {
                     return RefSample::default();
                 }
@@ -109,15 +151,33 @@ impl Reference {
                 let level = |k: i64| if k % 2 == 0 { amplitude } else { -amplitude };
                 // Switches before `first_recent` have settled: their sum is the level held just
                 // before it.
-                let mut r = [if first_recent == 0 { 0.0 } else { level(first_recent - 1) }, 0.0, 0.0, 0.0];
+                let mut r = [
+                    if first_recent == 0 {
+                        0.0
+                    } else {
+                        level(first_recent - 1)
+                    },
+                    0.0,
+                    0.0,
+                    0.0,
+                ];
                 for k in first_recent..=last {
-                    let jump = if k == 0 { amplitude } else { level(k) - level(k - 1) };
+                    let jump = if k == 0 {
+                        amplitude
+                    } else {
+                        level(k) - level(k - 1)
+                    };
                     let h = prefilter_step(omega_f, t - k as f64 * half);
                     for i in 0..4 {
                         r[i] += jump * h[i];
                     }
                 }
-                RefSample { xd: r[0], xd_dot: r[1], xd_ddot: r[2], xd_dddot: r[3] }
+                RefSample {
+                    xd: r[0],
+                    xd_dot: r[1],
+                    xd_ddot: r[2],
+                    xd_dddot: r[3],
+                }
             }
         }
     }
@@ -134,18 +194,31 @@ mod tests {
         let h = 1e-5;
         for &t in times {
             let (a, b, m) = (r.sample(t - h), r.sample(t + h), r.sample(t));
-            let pairs = [(a.xd, b.xd, m.xd_dot), (a.xd_dot, b.xd_dot, m.xd_ddot), (a.xd_ddot, b.xd_ddot, m.xd_dddot)];
+            let pairs = [
+                (a.xd, b.xd, m.xd_dot),
+                (a.xd_dot, b.xd_dot, m.xd_ddot),
+                (a.xd_ddot, b.xd_ddot, m.xd_dddot),
+            ];
             for (i, (lo, hi, want)) in pairs.iter().enumerate() {
                 let fd = (hi - lo) / (2.0 * h);
                 let scale = want.abs().max(1.0);
-                assert!((fd - want).abs() < 1e-5 * scale, "{r:?} t={t} derivative {}: fd {fd} analytic {want}", i + 1);
+                assert!(
+                    (fd - want).abs() < 1e-5 * scale,
+                    "{r:?} t={t} derivative {}: fd {fd} analytic {want}",
+                    i + 1
+                );
             }
         }
     }
 
     #[test]
     fn sine_with_onset_has_consistent_derivatives() {
-        let r = Reference::Sine { amplitude: 0.61, freq_hz: 0.1, phase: 0.0, onset: 1.0 };
+        let r = Reference::Sine {
+            amplitude: 0.61,
+            freq_hz: 0.1,
+            phase: 0.0,
+            onset: 1.0,
+        };
         check_derivatives(&r, &[0.1, 0.37, 0.5, 0.83, 0.99, 1.5, 7.3]);
         // The window makes xd and its derivatives vanish at t = 0.
         assert_eq!(r.sample(0.0), RefSample::default());
@@ -153,7 +226,11 @@ mod tests {
 
     #[test]
     fn prefiltered_square_has_consistent_derivatives() {
-        let r = Reference::PrefilteredSquare { amplitude: 0.61, period: 10.0, omega_f: 4.0 };
+        let r = Reference::PrefilteredSquare {
+            amplitude: 0.61,
+            period: 10.0,
+            omega_f: 4.0,
+        };
         check_derivatives(&r, &[0.05, 0.5, 1.3, 4.9, 5.2, 6.0, 10.4, 19.0, 123.4]);
     }
 
@@ -177,8 +254,18 @@ mod tests {
     #[test]
     fn prefiltered_square_settles_to_levels() {
         let a = 0.61;
-        let r = Reference::PrefilteredSquare { amplitude: a, period: 10.0, omega_f: 4.0 };
-        for (t, want) in [(4.999, a), (9.999, -a), (14.999, a), (1004.999, a), (1009.999, -a)] {
+        let r = Reference::PrefilteredSquare {
+            amplitude: a,
+            period: 10.0,
+            omega_f: 4.0,
+        };
+        for (t, want) in [
+            (4.999, a),
+            (9.999, -a),
+            (14.999, a),
+            (1004.999, a),
+            (1009.999, -a),
+        ] {
             let got = r.sample(t).xd;
             assert!((got - want).abs() < 1e-5 * a, "t={t}: {got} vs {want}");
         }
@@ -189,7 +276,10 @@ mod tests {
 
     #[test]
     fn square_levels_and_zero_derivatives() {
-        let r = Reference::Square { amplitude: 0.61, period: 10.0 };
+        let r = Reference::Square {
+            amplitude: 0.61,
+            period: 10.0,
+        };
         assert_eq!(r.sample(0.0).xd, 0.61);
         assert_eq!(r.sample(4.99).xd, 0.61);
         assert_eq!(r.sample(5.0).xd, -0.61);

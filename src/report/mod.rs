@@ -17,18 +17,32 @@ use plot::{HLine, Panel, Series};
 /// Writes `bytes` to `path` atomically: a temporary sibling file, flushed, then renamed over
 /// `path`. Creates the parent folder.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    with_atomic(path, |tmp| std::fs::write(tmp, bytes).map_err(|e| Error::io(tmp, e)))
+    with_atomic(path, |tmp| {
+        std::fs::write(tmp, bytes).map_err(|e| Error::io(tmp, e))
+    })
 }
 
 /// Runs `write` on a temporary sibling path, then renames it over `path`; removes the
 /// temporary file if `write` fails.
 pub fn with_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let name = path.file_name().ok_or_else(|| Error::Usage(format!("{}: not a file path", path.display())))?;
-    let ext = path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .ok_or_else(|| Error::Usage(format!("{}: not a file path", path.display())))?;
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().into_owned())
+        .unwrap_or_default();
     // Keep the extension last: plotters picks the image format from it.
-    let tmp = dir.join(format!(".{}.tmp{}.{ext}", name.to_string_lossy(), std::process::id()));
+    let tmp = dir.join(format!(
+        ".{}.tmp{}.{ext}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
     match write(&tmp) {
         Ok(()) => std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e)),
         Err(e) => {
@@ -46,7 +60,11 @@ pub fn trajectory_csv(t: &Trajectory, with_surfaces: bool) -> String {
     let mut out = String::with_capacity(t.len() * 160 + 64);
     out.push_str("t,xd,y,alpha,theta,y_dot,theta_dot,vm,s1,s2\n");
     for i in 0..t.len() {
-        let _ = write!(out, "{},{},{},{},{},{},{},{}", t.t[i], t.xd[i], t.y[i], t.alpha[i], t.theta[i], t.y_dot[i], t.theta_dot[i], t.vm[i]);
+        let _ = write!(
+            out,
+            "{},{},{},{},{},{},{},{}",
+            t.t[i], t.xd[i], t.y[i], t.alpha[i], t.theta[i], t.y_dot[i], t.theta_dot[i], t.vm[i]
+        );
         if with_surfaces {
             let _ = writeln!(out, ",{},{}", t.s1[i], t.s2[i]);
         } else {
@@ -63,15 +81,21 @@ pub fn metrics_json(scenario: &Scenario, plant: &str, out: &RunOutput) -> String
     map.insert("plant".into(), plant.into());
     map.insert("controller".into(), out_controller_name(scenario).into());
     map.insert("completed".into(), out.stopped.is_none().into());
-    map.insert("stop_reason".into(), out.stopped.as_ref().map(|e| e.to_string()).into());
+    map.insert(
+        "stop_reason".into(),
+        out.stopped.as_ref().map(|e| e.to_string()).into(),
+    );
     for (k, v) in out.metrics.entries() {
         map.insert(k, v);
     }
-    serde_json::to_string_pretty(&serde_json::Value::Object(map)).expect("JSON map serialises") + "\n"
+    serde_json::to_string_pretty(&serde_json::Value::Object(map)).expect("JSON map serialises")
+        + "\n"
 }
 
 fn out_controller_name(s: &Scenario) -> String {
-    s.controller().map(|c| c.name().to_string()).unwrap_or_default()
+    s.controller()
+        .map(|c| c.name().to_string())
+        .unwrap_or_default()
 }
 
 /// The run's folder `<out>/<scenario name>[-<plant>]`.
@@ -83,7 +107,13 @@ pub fn run_dir(out: &Path, scenario: &Scenario, plant_suffix: Option<&str>) -> P
 }
 
 /// Writes every output of one run into `dir`; returns the files written.
-pub fn write_run(dir: &Path, scenario: &Scenario, plant: &str, out: &RunOutput, plots: bool) -> Result<Vec<PathBuf>> {
+pub fn write_run(
+    dir: &Path,
+    scenario: &Scenario,
+    plant: &str,
+    out: &RunOutput,
+    plots: bool,
+) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
     let mut put = |name: &str, text: String| -> Result<()> {
         let p = dir.join(name);
@@ -92,10 +122,17 @@ pub fn write_run(dir: &Path, scenario: &Scenario, plant: &str, out: &RunOutput, 
         Ok(())
     };
     put("scenario.toml", scenario.resolved_toml())?;
-    put("trajectory.csv", trajectory_csv(&out.trajectory, out.bands.is_some()))?;
+    put(
+        "trajectory.csv",
+        trajectory_csv(&out.trajectory, out.bands.is_some()),
+    )?;
     put("metrics.json", metrics_json(scenario, plant, out))?;
     if plots && !out.trajectory.is_empty() {
-        files.extend(write_run_plots(dir, &format!("{} ({plant})", scenario.spec.name), out)?);
+        files.extend(write_run_plots(
+            dir,
+            &format!("{} ({plant})", scenario.spec.name),
+            out,
+        )?);
     }
     Ok(files)
 }
@@ -112,17 +149,35 @@ pub fn write_run_plots(dir: &Path, title: &str, out: &RunOutput) -> Result<Vec<P
     let (xd, y, alpha) = (deg(&tr.xd), deg(&tr.y), deg(&tr.alpha));
     let e1: Vec<f64> = y.iter().zip(&xd).map(|(a, b)| a - b).collect();
     fn ser<'a>(label: &str, x: &'a [f64], y: &'a [f64]) -> Series<'a> {
-        Series { label: label.into(), x, y }
+        Series {
+            label: label.into(),
+            x,
+            y,
+        }
     }
     let s = |label: &str, y| ser(label, t, y);
     let mut figs: Vec<(&str, String, Vec<Panel>)> = vec![
         (
             "tracking.png",
             format!("{title}: tip tracking and deflection"),
-            vec![Panel::time("angle (deg)", vec![s("xd (reference)", &xd), s("y = θ + α (tip)", &y)]), Panel::time("α (deg)", vec![s("α", &alpha)])],
+            vec![
+                Panel::time(
+                    "angle (deg)",
+                    vec![s("xd (reference)", &xd), s("y = θ + α (tip)", &y)],
+                ),
+                Panel::time("α (deg)", vec![s("α", &alpha)]),
+            ],
         ),
-        ("error.png", format!("{title}: tracking error e1 = y − xd"), vec![Panel::time("e1 (deg)", vec![s("e1", &e1)])]),
-        ("voltage.png", format!("{title}: motor voltage"), vec![Panel::time("Vm (V)", vec![s("Vm", &tr.vm)])]),
+        (
+            "error.png",
+            format!("{title}: tracking error e1 = y − xd"),
+            vec![Panel::time("e1 (deg)", vec![s("e1", &e1)])],
+        ),
+        (
+            "voltage.png",
+            format!("{title}: motor voltage"),
+            vec![Panel::time("Vm (V)", vec![s("Vm", &tr.vm)])],
+        ),
     ];
     // Zoomed views of the start, as in the paper's insets.
     let zoom_end = (t.last().copied().unwrap_or(0.0)).min(0.5);
@@ -131,15 +186,34 @@ pub fn write_run_plots(dir: &Path, title: &str, out: &RunOutput) -> Result<Vec<P
         p.x_range = Some((0.0, zoom_end));
         let mut q = Panel::time("Vm (V), first 0.5 s", vec![s("Vm", &tr.vm)]);
         q.x_range = Some((0.0, zoom_end));
-        figs.push(("start_zoom.png", format!("{title}: the first {zoom_end} s"), vec![p, q]));
+        figs.push((
+            "start_zoom.png",
+            format!("{title}: the first {zoom_end} s"),
+            vec![p, q],
+        ));
     }
     if let Some([e1b, e2b]) = out.bands {
-        let band = |e: f64| vec![HLine { y: e, label: "±ε".into() }, HLine { y: -e, label: String::new() }];
+        let band = |e: f64| {
+            vec![
+                HLine {
+                    y: e,
+                    label: "±ε".into(),
+                },
+                HLine {
+                    y: -e,
+                    label: String::new(),
+                },
+            ]
+        };
         let mut p1 = Panel::time("s1 (rad/s)", vec![s("s1", &tr.s1)]);
         p1.hlines = band(e1b);
         let mut p2 = Panel::time("s2 (rad/s)", vec![s("s2", &tr.s2)]);
         p2.hlines = band(e2b);
-        figs.push(("sliding.png", format!("{title}: sliding variables and their barrier bands"), vec![p1, p2]));
+        figs.push((
+            "sliding.png",
+            format!("{title}: sliding variables and their barrier bands"),
+            vec![p1, p2],
+        ));
     }
     let mut files = Vec::new();
     for (name, title, panels) in &figs {

@@ -37,7 +37,14 @@ pub struct Panel<'a> {
 impl<'a> Panel<'a> {
     /// A linear panel with the x axis labelled "t (s)".
     pub fn time(y_label: &str, series: Vec<Series<'a>>) -> Self {
-        Panel { y_label: y_label.into(), x_label: "t (s)".into(), series, hlines: vec![], x_range: None, log_log: false }
+        Panel {
+            y_label: y_label.into(),
+            x_label: "t (s)".into(),
+            series,
+            hlines: vec![],
+            x_range: None,
+            log_log: false,
+        }
     }
 }
 
@@ -47,7 +54,11 @@ static FONT_INIT: Once = Once::new();
 fn register_font() {
     FONT_INIT.call_once(|| {
         // The font bytes are a valid TTF shipped by the crate; failure would be a packaging bug.
-        let _ = plotters::style::register_font(FONT, FontStyle::Normal, epaint_default_fonts::UBUNTU_LIGHT);
+        let _ = plotters::style::register_font(
+            FONT,
+            FontStyle::Normal,
+            epaint_default_fonts::UBUNTU_LIGHT,
+        );
     });
 }
 
@@ -65,7 +76,13 @@ const COLORS: [RGBColor; 8] = [
 
 /// Draws `panels` stacked vertically under `title` into a PNG of `width` × (`panel_height` ·
 /// panels) pixels, written to `path` (the caller makes the write atomic).
-pub fn render_png(path: &Path, title: &str, panels: &[Panel], width: u32, panel_height: u32) -> Result<()> {
+pub fn render_png(
+    path: &Path,
+    title: &str,
+    panels: &[Panel],
+    width: u32,
+    panel_height: u32,
+) -> Result<()> {
     register_font();
     let err = |e: &dyn std::fmt::Display| Error::io(path, format!("plotting failed: {e}"));
     let height = panel_height * panels.len().max(1) as u32 + 40;
@@ -83,7 +100,12 @@ pub fn render_png(path: &Path, title: &str, panels: &[Panel], width: u32, panel_
 type DrawResult = std::result::Result<(), Box<dyn std::error::Error>>;
 
 fn data_range(panel: &Panel) -> ((f64, f64), (f64, f64)) {
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for s in &panel.series {
         for (&x, &y) in s.x.iter().zip(s.y) {
             if let Some((a, b)) = panel.x_range {
@@ -119,7 +141,11 @@ fn data_range(panel: &Panel) -> ((f64, f64), (f64, f64)) {
             x1 = x0 * 10.0;
         }
     } else {
-        let pad = if y1 > y0 { 0.05 * (y1 - y0) } else { y0.abs().max(1e-12) * 0.1 };
+        let pad = if y1 > y0 {
+            0.05 * (y1 - y0)
+        } else {
+            y0.abs().max(1e-12) * 0.1
+        };
         (y0, y1) = (y0 - pad, y1 + pad);
         if x1 <= x0 {
             x1 = x0 + 1.0;
@@ -128,10 +154,16 @@ fn data_range(panel: &Panel) -> ((f64, f64), (f64, f64)) {
     ((x0, x1), (y0, y1))
 }
 
-fn draw_panel(area: &DrawingArea<BitMapBackend, plotters::coord::Shift>, panel: &Panel) -> DrawResult {
+fn draw_panel(
+    area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+    panel: &Panel,
+) -> DrawResult {
     let ((x0, x1), (y0, y1)) = data_range(panel);
     let mut builder = ChartBuilder::on(area);
-    builder.margin(12).x_label_area_size(40).y_label_area_size(80);
+    builder
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(80);
     let label_style = (FONT, 16);
     macro_rules! finish {
         ($chart:expr) => {{
@@ -145,25 +177,36 @@ fn draw_panel(area: &DrawingArea<BitMapBackend, plotters::coord::Shift>, panel: 
                 .light_line_style(RGBColor(235, 235, 235))
                 .draw()?;
             for h in &panel.hlines {
-                let style = ShapeStyle { color: RGBColor(120, 120, 120).to_rgba(), filled: false, stroke_width: 1 };
-                let line = chart.draw_series(DashedLineSeries::new([(x0, h.y), (x1, h.y)], 6, 4, style))?;
+                let style = ShapeStyle {
+                    color: RGBColor(120, 120, 120).to_rgba(),
+                    filled: false,
+                    stroke_width: 1,
+                };
+                let line = chart.draw_series(DashedLineSeries::new(
+                    [(x0, h.y), (x1, h.y)],
+                    6,
+                    4,
+                    style,
+                ))?;
                 if !h.label.is_empty() {
-                    line.label(h.label.as_str()).legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], style));
+                    line.label(h.label.as_str())
+                        .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], style));
                 }
             }
             for (i, s) in panel.series.iter().enumerate() {
                 let color = COLORS[i % COLORS.len()];
-                let pts = s
-                    .x
-                    .iter()
-                    .zip(s.y)
-                    .filter(|(x, y)| x.is_finite() && y.is_finite())
-                    .filter(|(x, y)| !panel.log_log || (**x > 0.0 && **y > 0.0))
-                    .filter(|(x, _)| panel.x_range.is_none_or(|(a, b)| **x >= a && **x <= b))
-                    .map(|(x, y)| (*x, *y));
+                let pts =
+                    s.x.iter()
+                        .zip(s.y)
+                        .filter(|(x, y)| x.is_finite() && y.is_finite())
+                        .filter(|(x, y)| !panel.log_log || (**x > 0.0 && **y > 0.0))
+                        .filter(|(x, _)| panel.x_range.is_none_or(|(a, b)| **x >= a && **x <= b))
+                        .map(|(x, y)| (*x, *y));
                 let series = chart.draw_series(LineSeries::new(pts, color.stroke_width(2)))?;
                 if !s.label.is_empty() {
-                    series.label(s.label.as_str()).legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], color.stroke_width(2)));
+                    series.label(s.label.as_str()).legend(move |(x, y)| {
+                        PathElement::new([(x, y), (x + 18, y)], color.stroke_width(2))
+                    });
                 }
             }
             if panel.series.iter().any(|s| !s.label.is_empty()) || !panel.hlines.is_empty() {

@@ -20,8 +20,14 @@ use crate::sim::{self, Coupling, OnEscape, RunOutput, SimConfig};
 /// The embedded default scenarios run by `flexarm` with no arguments (the paper's scenario I
 /// and II with well-posed references; DESIGN §3).
 pub const EMBEDDED: &[(&str, &str)] = &[
-    ("scenarios/paper_sine.toml", include_str!("../../scenarios/paper_sine.toml")),
-    ("scenarios/paper_square.toml", include_str!("../../scenarios/paper_square.toml")),
+    (
+        "scenarios/paper_sine.toml",
+        include_str!("../../scenarios/paper_sine.toml"),
+    ),
+    (
+        "scenarios/paper_square.toml",
+        include_str!("../../scenarios/paper_square.toml"),
+    ),
 ];
 
 /// Value of `plant.urdf` that means the URDF embedded in the binary (identical to
@@ -123,7 +129,11 @@ pub struct BarrierIsmcSpec {
 
 impl Default for BarrierIsmcSpec {
     fn default() -> Self {
-        BarrierIsmcSpec { smd_start: SmdStart::Zero, barrier_clamp: 0.999, gains: BarrierIsmcGains::default() }
+        BarrierIsmcSpec {
+            smd_start: SmdStart::Zero,
+            barrier_clamp: 0.999,
+            gains: BarrierIsmcGains::default(),
+        }
     }
 }
 
@@ -144,7 +154,11 @@ pub enum ReferenceSpec {
     /// ±amplitude_deg square wave, +amplitude on the first half period.
     Square { amplitude_deg: f64, period_s: f64 },
     /// The square wave through ωf⁴/(s + ωf)⁴, starting at rest.
-    PrefilteredSquare { amplitude_deg: f64, period_s: f64, omega_f: f64 },
+    PrefilteredSquare {
+        amplitude_deg: f64,
+        period_s: f64,
+        omega_f: f64,
+    },
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -167,7 +181,13 @@ pub struct TimingSpec {
 
 impl Default for TimingSpec {
     fn default() -> Self {
-        TimingSpec { coupling: Coupling::Continuous, period_s: 1e-5, substeps: 1, duration_s: 20.0, allow_unstable_step: false }
+        TimingSpec {
+            coupling: Coupling::Continuous,
+            period_s: 1e-5,
+            substeps: 1,
+            duration_s: 20.0,
+            allow_unstable_step: false,
+        }
     }
 }
 
@@ -189,7 +209,9 @@ pub struct BarrierSpec {
 
 impl Default for BarrierSpec {
     fn default() -> Self {
-        BarrierSpec { on_escape: OnEscape::Continue }
+        BarrierSpec {
+            on_escape: OnEscape::Continue,
+        }
     }
 }
 
@@ -204,7 +226,10 @@ pub struct OutputSpec {
 
 impl Default for OutputSpec {
     fn default() -> Self {
-        OutputSpec { record_every_s: 1e-3, plots: true }
+        OutputSpec {
+            record_every_s: 1e-3,
+            plots: true,
+        }
     }
 }
 
@@ -223,7 +248,10 @@ impl Scenario {
     pub fn from_file(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let stem = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
         Self::from_str(&text, &path.display().to_string(), &dir, &stem)
     }
 
@@ -232,8 +260,13 @@ impl Scenario {
         EMBEDDED
             .iter()
             .map(|(name, text)| {
-                let stem = Path::new(name).file_stem().unwrap().to_string_lossy().into_owned();
-                Self::from_str(text, name, Path::new("scenarios"), &stem).expect("embedded scenarios are valid (tested)")
+                let stem = Path::new(name)
+                    .file_stem()
+                    .unwrap()
+                    .to_string_lossy()
+                    .into_owned();
+                Self::from_str(text, name, Path::new("scenarios"), &stem)
+                    .expect("embedded scenarios are valid (tested)")
             })
             .collect()
     }
@@ -242,7 +275,9 @@ impl Scenario {
     /// paths, `stem` is the default name.
     pub fn from_str(text: &str, source: &str, dir: &Path, stem: &str) -> Result<Self> {
         let mut spec: ScenarioSpec = toml::from_str(text).map_err(|e| {
-            let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].lines().count().max(1));
             let field = line.map_or("file".to_string(), |l| format!("line {l}"));
             Error::scenario(source, &field, e.message().trim().to_string())
         })?;
@@ -259,7 +294,10 @@ impl Scenario {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(bad(field, format!("{v}: must be a finite number > 0 ({unit})")))
+                Err(bad(
+                    field,
+                    format!("{v}: must be a finite number > 0 ({unit})"),
+                ))
             }
         };
         let finite = |field: &str, v: f64| -> Result<()> {
@@ -270,7 +308,13 @@ impl Scenario {
             }
         };
         if spec.name.is_empty() || spec.name.contains(['/', '\\']) || spec.name.starts_with('.') {
-            return Err(bad("name", format!("'{}': must be a non-empty file name without '/' (it names the output folder)", spec.name)));
+            return Err(bad(
+                "name",
+                format!(
+                    "'{}': must be a non-empty file name without '/' (it names the output folder)",
+                    spec.name
+                ),
+            ));
         }
 
         // Plant.
@@ -286,7 +330,11 @@ impl Scenario {
             }
             ArmDescription::from_file(&p)?
         };
-        positive("plant.stiffness_scale", spec.plant.stiffness_scale, "a factor on the URDF's stiffness")?;
+        positive(
+            "plant.stiffness_scale",
+            spec.plant.stiffness_scale,
+            "a factor on the URDF's stiffness",
+        )?;
         for (i, v) in spec.plant.initial_state_deg.iter().enumerate() {
             finite(&format!("plant.initial_state_deg[{i}]"), *v)?;
         }
@@ -297,27 +345,57 @@ impl Scenario {
 
         // Reference.
         let reference = match spec.reference {
-            ReferenceSpec::Sine { amplitude_deg, frequency_hz, phase_deg, onset_s } => {
+            ReferenceSpec::Sine {
+                amplitude_deg,
+                frequency_hz,
+                phase_deg,
+                onset_s,
+            } => {
                 finite("reference.amplitude_deg", amplitude_deg)?;
                 if !(frequency_hz.is_finite() && frequency_hz >= 0.0) {
-                    return Err(bad("reference.frequency_hz", format!("{frequency_hz}: must be ≥ 0 (Hz)")));
+                    return Err(bad(
+                        "reference.frequency_hz",
+                        format!("{frequency_hz}: must be ≥ 0 (Hz)"),
+                    ));
                 }
                 finite("reference.phase_deg", phase_deg)?;
                 if !(onset_s.is_finite() && onset_s >= 0.0) {
-                    return Err(bad("reference.onset_s", format!("{onset_s}: must be ≥ 0 (s; 0 = raw sine)")));
+                    return Err(bad(
+                        "reference.onset_s",
+                        format!("{onset_s}: must be ≥ 0 (s; 0 = raw sine)"),
+                    ));
                 }
-                Reference::Sine { amplitude: amplitude_deg.to_radians(), freq_hz: frequency_hz, phase: phase_deg.to_radians(), onset: onset_s }
+                Reference::Sine {
+                    amplitude: amplitude_deg.to_radians(),
+                    freq_hz: frequency_hz,
+                    phase: phase_deg.to_radians(),
+                    onset: onset_s,
+                }
             }
-            ReferenceSpec::Square { amplitude_deg, period_s } => {
+            ReferenceSpec::Square {
+                amplitude_deg,
+                period_s,
+            } => {
                 finite("reference.amplitude_deg", amplitude_deg)?;
                 positive("reference.period_s", period_s, "s")?;
-                Reference::Square { amplitude: amplitude_deg.to_radians(), period: period_s }
+                Reference::Square {
+                    amplitude: amplitude_deg.to_radians(),
+                    period: period_s,
+                }
             }
-            ReferenceSpec::PrefilteredSquare { amplitude_deg, period_s, omega_f } => {
+            ReferenceSpec::PrefilteredSquare {
+                amplitude_deg,
+                period_s,
+                omega_f,
+            } => {
                 finite("reference.amplitude_deg", amplitude_deg)?;
                 positive("reference.period_s", period_s, "s")?;
                 positive("reference.omega_f", omega_f, "rad/s")?;
-                Reference::PrefilteredSquare { amplitude: amplitude_deg.to_radians(), period: period_s, omega_f }
+                Reference::PrefilteredSquare {
+                    amplitude: amplitude_deg.to_radians(),
+                    period: period_s,
+                    omega_f,
+                }
             }
         };
 
@@ -329,17 +407,32 @@ impl Scenario {
             return Err(bad("timing.substeps", "0: must be ≥ 1".into()));
         }
         let ticks = whole_multiple(t.duration_s, t.period_s).ok_or_else(|| {
-            bad("timing.duration_s", format!("{}: must be a whole multiple of timing.period_s = {}", t.duration_s, t.period_s))
-        })?;
-        positive("output.record_every_s", spec.output.record_every_s, "s")?;
-        let record_every = whole_multiple(spec.output.record_every_s, t.period_s).filter(|&n| n >= 1).ok_or_else(|| {
             bad(
-                "output.record_every_s",
-                format!("{}: must be a whole multiple of timing.period_s = {}", spec.output.record_every_s, t.period_s),
+                "timing.duration_s",
+                format!(
+                    "{}: must be a whole multiple of timing.period_s = {}",
+                    t.duration_s, t.period_s
+                ),
             )
         })?;
+        positive("output.record_every_s", spec.output.record_every_s, "s")?;
+        let record_every = whole_multiple(spec.output.record_every_s, t.period_s)
+            .filter(|&n| n >= 1)
+            .ok_or_else(|| {
+                bad(
+                    "output.record_every_s",
+                    format!(
+                        "{}: must be a whole multiple of timing.period_s = {}",
+                        spec.output.record_every_s, t.period_s
+                    ),
+                )
+            })?;
         let saturation = if spec.saturation.enabled {
-            let l = if spec.saturation.limit_v == 0.0 { arm.params.voltage_limit } else { spec.saturation.limit_v };
+            let l = if spec.saturation.limit_v == 0.0 {
+                arm.params.voltage_limit
+            } else {
+                spec.saturation.limit_v
+            };
             positive("saturation.limit_v", l, "V")?;
             Some(l)
         } else {
@@ -359,7 +452,13 @@ impl Scenario {
             metrics: spec.metrics,
             x0: State::from_iterator(spec.plant.initial_state_deg.iter().map(|v| v.to_radians())),
         };
-        let scenario = Scenario { spec, source: source.to_string(), arm, reference, sim };
+        let scenario = Scenario {
+            spec,
+            source: source.to_string(),
+            arm,
+            reference,
+            sim,
+        };
         // Controller (built once here to validate it).
         let ctrl = scenario.controller()?;
         if let Some(hmax) = ctrl.max_stable_step() {
@@ -379,18 +478,28 @@ impl Scenario {
 
     /// The true parameters of the simulated arm (stiffness scaled).
     pub fn true_params(&self) -> ArmParams {
-        self.arm.params.with_stiffness_scale(self.spec.plant.stiffness_scale)
+        self.arm
+            .params
+            .with_stiffness_scale(self.spec.plant.stiffness_scale)
     }
 
     /// The plant's disturbance.
     pub fn disturbance(&self) -> Disturbance {
         let d = &self.spec.plant.disturbance;
-        Disturbance { amplitude: d.amplitude, omega: d.omega, phase: d.phase }
+        Disturbance {
+            amplitude: d.amplitude,
+            omega: d.omega,
+            phase: d.phase,
+        }
     }
 
     /// The analytic plant with the true parameters.
     pub fn analytic_plant(&self) -> AnalyticPlant {
-        AnalyticPlant::new(self.true_params().coefficients(), self.disturbance(), self.sim.substeps)
+        AnalyticPlant::new(
+            self.true_params().coefficients(),
+            self.disturbance(),
+            self.sim.substeps,
+        )
     }
 
     /// The plant named by `plant.kind`.
@@ -428,11 +537,17 @@ impl Scenario {
                     ("tau_o", g.tau_o),
                 ] {
                     if !(v.is_finite() && v > 0.0) {
-                        return Err(bad(&format!("controller.gains.{name}"), format!("{v}: must be a finite number > 0")));
+                        return Err(bad(
+                            &format!("controller.gains.{name}"),
+                            format!("{v}: must be a finite number > 0"),
+                        ));
                     }
                 }
                 if !(c.barrier_clamp > 0.0 && c.barrier_clamp < 1.0) {
-                    return Err(bad("controller.barrier_clamp", format!("{}: must lie in (0, 1)", c.barrier_clamp)));
+                    return Err(bad(
+                        "controller.barrier_clamp",
+                        format!("{}: must lie in (0, 1)", c.barrier_clamp),
+                    ));
                 }
                 let mut b = BarrierIsmc::new(*g, nominal, c.smd_start);
                 b.barrier_clamp = c.barrier_clamp;
@@ -444,7 +559,11 @@ impl Scenario {
     /// The resolved scenario as TOML, every default written out.
     pub fn resolved_toml(&self) -> String {
         let body = toml::to_string(&self.spec).expect("a scenario spec serialises");
-        format!("# Resolved from {} by flexarm {}: every default filled in.\n{body}", self.source, env!("CARGO_PKG_VERSION"))
+        format!(
+            "# Resolved from {} by flexarm {}: every default filled in.\n{body}",
+            self.source,
+            env!("CARGO_PKG_VERSION")
+        )
     }
 
     /// Runs the scenario; `progress` receives the number of ticks done.
@@ -453,13 +572,29 @@ impl Scenario {
         Ok(match self.sim.coupling {
             Coupling::Continuous => {
                 if self.spec.plant.kind != PlantKind::Analytic {
-                    return Err(Error::scenario(&self.source, "timing.coupling", "continuous coupling needs plant.kind = \"analytic\"; use \"sampled\""));
+                    return Err(Error::scenario(
+                        &self.source,
+                        "timing.coupling",
+                        "continuous coupling needs plant.kind = \"analytic\"; use \"sampled\"",
+                    ));
                 }
-                sim::run_continuous(&self.analytic_plant(), ctrl.as_ref(), &self.reference, &self.sim, progress)
+                sim::run_continuous(
+                    &self.analytic_plant(),
+                    ctrl.as_ref(),
+                    &self.reference,
+                    &self.sim,
+                    progress,
+                )
             }
             Coupling::Sampled => {
                 let mut plant = self.plant()?;
-                sim::run_sampled(plant.as_mut(), ctrl.as_ref(), &self.reference, &self.sim, progress)
+                sim::run_sampled(
+                    plant.as_mut(),
+                    ctrl.as_ref(),
+                    &self.reference,
+                    &self.sim,
+                    progress,
+                )
             }
         })
     }
@@ -486,7 +621,10 @@ pub fn collect_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
         } else if p.exists() {
             out.push(p.clone());
         } else {
-            return Err(Error::Usage(format!("{}: no such scenario file or folder", p.display())));
+            return Err(Error::Usage(format!(
+                "{}: no such scenario file or folder",
+                p.display()
+            )));
         }
     }
     Ok(out)

@@ -84,7 +84,18 @@ pub struct Trajectory {
 impl Trajectory {
     fn with_capacity(n: usize) -> Self {
         let v = || Vec::with_capacity(n);
-        Trajectory { t: v(), xd: v(), y: v(), alpha: v(), theta: v(), y_dot: v(), theta_dot: v(), vm: v(), s1: v(), s2: v() }
+        Trajectory {
+            t: v(),
+            xd: v(),
+            y: v(),
+            alpha: v(),
+            theta: v(),
+            y_dot: v(),
+            theta_dot: v(),
+            vm: v(),
+            s1: v(),
+            s2: v(),
+        }
     }
 
     fn push(&mut self, t: f64, xd: f64, x: &State, vm: f64, s: [f64; 2]) {
@@ -173,7 +184,11 @@ impl Books {
             if self.first_escape.is_none() {
                 let i = if ev.escaped[0] { 0 } else { 1 };
                 let eps = self.bands.map_or(1.0, |b| b[i]);
-                self.first_escape = Some(EscapeInfo { t, which: i + 1, ratio: ev.s[i].abs() / eps });
+                self.first_escape = Some(EscapeInfo {
+                    t,
+                    which: i + 1,
+                    ratio: ev.s[i].abs() / eps,
+                });
             }
         }
     }
@@ -182,7 +197,11 @@ impl Books {
     #[inline]
     fn end_period(&mut self, on_escape: OnEscape) -> Option<Error> {
         let stop = if self.escaped_now && on_escape == OnEscape::Stop {
-            self.first_escape.map(|e| Error::BarrierEscape { t: e.t, which: format!("s{}", e.which), ratio: e.ratio })
+            self.first_escape.map(|e| Error::BarrierEscape {
+                t: e.t,
+                which: format!("s{}", e.which),
+                ratio: e.ratio,
+            })
         } else {
             None
         };
@@ -204,7 +223,13 @@ impl Books {
     }
 
     fn finish(self, stopped: Option<Error>) -> RunOutput {
-        RunOutput { metrics: self.acc.finish(), trajectory: self.traj, stopped, bands: self.bands, first_escape: self.first_escape }
+        RunOutput {
+            metrics: self.acc.finish(),
+            trajectory: self.traj,
+            stopped,
+            bands: self.bands,
+            first_escape: self.first_escape,
+        }
     }
 }
 
@@ -240,8 +265,15 @@ pub fn run_sampled(
         let ev = controller.eval(t, &x, &r, &z);
         let vm = saturate(ev.vm, cfg.saturation);
         if !(finite_state(&x) && vm.is_finite() && z.iter().all(|v| v.is_finite())) {
-            let what = if finite_state(&x) { "control voltage or controller state" } else { "plant state" };
-            return books.finish(Some(Error::NonFinite { t, what: what.into() }));
+            let what = if finite_state(&x) {
+                "control voltage or controller state"
+            } else {
+                "plant state"
+            };
+            return books.finish(Some(Error::NonFinite {
+                t,
+                what: what.into(),
+            }));
         }
         books.check(t, &ev);
         books.tick(k, cfg, t, r.xd, &x, vm, &ev);
@@ -288,7 +320,12 @@ pub fn run_continuous(
     let mut w = Joint::zeros();
     w.fixed_rows_mut::<4>(0).copy_from(&cfg.x0);
     w.fixed_rows_mut::<MAX_CTRL_STATES>(4).copy_from(&z0);
-    let split = |w: &Joint| -> (State, CtrlState) { (w.fixed_rows::<4>(0).into_owned(), w.fixed_rows::<MAX_CTRL_STATES>(4).into_owned()) };
+    let split = |w: &Joint| -> (State, CtrlState) {
+        (
+            w.fixed_rows::<4>(0).into_owned(),
+            w.fixed_rows::<MAX_CTRL_STATES>(4).into_owned(),
+        )
+    };
     for k in 0..=cfg.ticks {
         let t = k as f64 * cfg.period;
         let (x, z) = split(&w);
@@ -296,8 +333,15 @@ pub fn run_continuous(
         let ev = controller.eval(t, &x, &r, &z);
         let vm = saturate(ev.vm, cfg.saturation);
         if !(w.iter().all(|v| v.is_finite()) && vm.is_finite()) {
-            let what = if finite_state(&x) { "control voltage or controller state" } else { "plant state" };
-            return books.finish(Some(Error::NonFinite { t, what: what.into() }));
+            let what = if finite_state(&x) {
+                "control voltage or controller state"
+            } else {
+                "plant state"
+            };
+            return books.finish(Some(Error::NonFinite {
+                t,
+                what: what.into(),
+            }));
         }
         books.check(t, &ev);
         books.tick(k, cfg, t, r.xd, &x, vm, &ev);
