@@ -4,8 +4,10 @@
 //! they drive.
 
 pub mod analytic;
+pub mod rapier;
 
 pub use analytic::AnalyticPlant;
+pub use rapier::{RapierOptions, RapierPlant};
 
 use nalgebra::Vector4;
 
