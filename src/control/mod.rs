@@ -4,8 +4,10 @@
 //! with the plant), so one law serves both couplings and never allocates.
 
 pub mod barrier_ismc;
+pub mod open_loop;
 
 pub use barrier_ismc::{BarrierIsmc, BarrierIsmcGains, SmdStart};
+pub use open_loop::{OpenLoop, VoltageProfile};
 
 use nalgebra::SVector;
 
