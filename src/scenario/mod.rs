@@ -9,11 +9,13 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::control::{BarrierIsmc, BarrierIsmcGains, Controller, SmdStart};
+use crate::control::{
+    BarrierIsmc, BarrierIsmcGains, Controller, OpenLoop, SmdStart, VoltageProfile,
+};
 use crate::error::{Error, Result};
 use crate::metrics::MetricsConfig;
 use crate::model::{ArmDescription, ArmParams, Disturbance};
-use crate::plant::{AnalyticPlant, Plant, State};
+use crate::plant::{AnalyticPlant, Plant, RapierOptions, RapierPlant, State};
 use crate::reference::Reference;
 use crate::sim::{self, Coupling, OnEscape, RunOutput, SimConfig};
 
@@ -64,7 +66,10 @@ pub struct ScenarioSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantSpec {
-    /// `analytic`: the paper's 4-state model (RK4).
+    /// `analytic` (default): the paper's 4-state model (RK4). `rapier`: the multibody built
+    /// from the URDF in rapier3d-f64 (see `plant::rapier`); it runs only in sampled coupling: a
+    /// scenario with `timing.coupling = "continuous"` runs on it sampled at the same period
+    /// (noted in the resolved scenario.toml).
     pub kind: PlantKind,
     /// The arm's URDF: `builtin` (default: the embedded `urdf/srv02_rotflex.urdf`) or a path
     /// relative to the scenario file's folder.
@@ -76,6 +81,9 @@ pub struct PlantSpec {
     pub initial_state_deg: [f64; 4],
     /// TL(t) = amplitude sin(omega t + phase) on the link, rad/s². Default: none.
     pub disturbance: DisturbanceSpec,
+    /// Options of the rapier plant (`[plant.rapier]`; ignored by the analytic plant). Every
+    /// field and its default is documented on `plant::RapierOptions`.
+    pub rapier: RapierOptions,
 }
 
 impl Default for PlantSpec {
@@ -86,6 +94,7 @@ impl Default for PlantSpec {
             stiffness_scale: 1.0,
             initial_state_deg: [0.0; 4],
             disturbance: DisturbanceSpec::default(),
+            rapier: RapierOptions::default(),
         }
     }
 }
@@ -94,6 +103,17 @@ impl Default for PlantSpec {
 #[serde(rename_all = "snake_case")]
 pub enum PlantKind {
     Analytic,
+    Rapier,
+}
+
+impl PlantKind {
+    /// The plant's name in reports and output folders.
+    pub fn name(self) -> &'static str {
+        match self {
+            PlantKind::Analytic => "analytic",
+            PlantKind::Rapier => "rapier",
+        }
+    }
 }
 
 /// TL(t) = amplitude · sin(omega · t + phase).
@@ -114,6 +134,18 @@ pub struct DisturbanceSpec {
 pub enum ControllerSpec {
     /// The paper's barrier ISMC + SMD.
     BarrierIsmc(BarrierIsmcSpec),
+    /// Open loop: Vm = profile(t), no feedback, no internal states.
+    OpenLoop(OpenLoopSpec),
+}
+
+/// `kind = "open_loop"`: the voltage profile in `[controller.profile]`, by its own `kind`:
+/// `constant` (value_v), `step` (before_v = 0, after_v, at_s = 0), `sine` (offset_v = 0,
+/// amplitude_v, frequency_hz, phase_deg = 0), `chirp` (offset_v = 0, amplitude_v, f0_hz, f1_hz,
+/// sweep_s); formulas on `control::VoltageProfile`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OpenLoopSpec {
+    pub profile: VoltageProfile,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -238,6 +270,14 @@ pub struct Scenario {
     pub spec: ScenarioSpec,
     /// Where it came from (path or embedded name), for messages.
     pub source: String,
+    /// The folder relative paths in the file are resolved against.
+    pub dir: PathBuf,
+    /// The plant the file itself names (`--plant` may run it on another).
+    pub file_plant: PlantKind,
+    /// The spec as parsed, before resolution adjusted it (re-targeting starts from it).
+    file_spec: ScenarioSpec,
+    /// What resolution changed (written as comments into the resolved scenario.toml).
+    pub notes: Vec<String>,
     pub arm: ArmDescription,
     pub reference: Reference,
     pub sim: SimConfig,
@@ -289,6 +329,17 @@ impl Scenario {
 
     /// Validates a spec and builds the runtime objects.
     pub fn resolve(spec: ScenarioSpec, source: &str, dir: &Path) -> Result<Self> {
+        let file_spec = spec.clone();
+        let mut spec = spec;
+        let mut notes = Vec::new();
+        if spec.plant.kind != PlantKind::Analytic && spec.timing.coupling == Coupling::Continuous {
+            spec.timing.coupling = Coupling::Sampled;
+            notes.push(format!(
+                "timing.coupling: continuous coupling exists only for the analytic plant; this {} run is sampled (zero-order hold) at the same period_s = {} s",
+                spec.plant.kind.name(),
+                spec.timing.period_s
+            ));
+        }
         let bad = |field: &str, msg: String| Error::scenario(source, field, msg);
         let positive = |field: &str, v: f64, unit: &str| -> Result<()> {
             if v.is_finite() && v > 0.0 {
@@ -427,6 +478,11 @@ impl Scenario {
                     ),
                 )
             })?;
+        if spec.plant.kind == PlantKind::Rapier {
+            spec.plant
+                .rapier
+                .validate(t.period_s, source, "plant.rapier")?;
+        }
         let saturation = if spec.saturation.enabled {
             let l = if spec.saturation.limit_v == 0.0 {
                 arm.params.voltage_limit
@@ -452,9 +508,14 @@ impl Scenario {
             metrics: spec.metrics,
             x0: State::from_iterator(spec.plant.initial_state_deg.iter().map(|v| v.to_radians())),
         };
+        let file_plant = file_spec.plant.kind;
         let scenario = Scenario {
             spec,
             source: source.to_string(),
+            dir: dir.to_path_buf(),
+            file_plant,
+            file_spec,
+            notes,
             arm,
             reference,
             sim,
@@ -502,18 +563,51 @@ impl Scenario {
         )
     }
 
+    /// The rapier plant with the true parameters, the URDF's geometry and `[plant.rapier]`.
+    pub fn rapier_plant(&self) -> Result<RapierPlant> {
+        RapierPlant::new(
+            &self.arm,
+            self.true_params(),
+            self.disturbance(),
+            self.spec.plant.rapier.clone(),
+        )
+    }
+
     /// The plant named by `plant.kind`.
     pub fn plant(&self) -> Result<Box<dyn Plant>> {
         match self.spec.plant.kind {
             PlantKind::Analytic => Ok(Box::new(self.analytic_plant())),
+            PlantKind::Rapier => Ok(Box::new(self.rapier_plant()?)),
         }
     }
 
     /// Name of the plant this scenario runs on.
     pub fn plant_name(&self) -> &'static str {
-        match self.spec.plant.kind {
-            PlantKind::Analytic => "analytic",
+        self.spec.plant.kind.name()
+    }
+
+    /// The same scenario on plant `kind` (the `--plant` override): the file's spec with
+    /// `plant.kind` replaced, resolved again (so a continuous coupling becomes sampled on
+    /// rapier, and stays continuous on the analytic plant).
+    pub fn with_plant(&self, kind: PlantKind) -> Result<Scenario> {
+        let mut spec = self.file_spec.clone();
+        spec.plant.kind = kind;
+        let mut sc = Self::resolve(spec, &self.source, &self.dir)?;
+        sc.file_plant = self.file_plant;
+        if kind != self.file_plant {
+            sc.notes.push(format!(
+                "plant.kind: the file names \"{}\"; run on \"{}\" by the command line",
+                self.file_plant.name(),
+                kind.name()
+            ));
         }
+        Ok(sc)
+    }
+
+    /// The suffix of the output folder: `None` on the file's own plant (`<out>/<name>/`), the
+    /// plant's name on another one (`<out>/<name>-<plant>/`).
+    pub fn output_suffix(&self) -> Option<&'static str> {
+        (self.spec.plant.kind != self.file_plant).then(|| self.spec.plant.kind.name())
     }
 
     /// The controller, with the URDF's nominal parameters.
@@ -553,14 +647,42 @@ impl Scenario {
                 b.barrier_clamp = c.barrier_clamp;
                 Ok(Box::new(b))
             }
+            ControllerSpec::OpenLoop(o) => {
+                for (name, v) in o.profile.fields() {
+                    if !v.is_finite() {
+                        return Err(bad(
+                            &format!("controller.profile.{name}"),
+                            format!("{v}: must be a finite number"),
+                        ));
+                    }
+                    if name.ends_with("_hz") && v < 0.0 {
+                        return Err(bad(
+                            &format!("controller.profile.{name}"),
+                            format!("{v}: must be ≥ 0 (Hz)"),
+                        ));
+                    }
+                    if name == "sweep_s" && v <= 0.0 {
+                        return Err(bad(
+                            &format!("controller.profile.{name}"),
+                            format!("{v}: must be > 0 (s)"),
+                        ));
+                    }
+                }
+                Ok(Box::new(OpenLoop { profile: o.profile }))
+            }
         }
     }
 
     /// The resolved scenario as TOML, every default written out.
     pub fn resolved_toml(&self) -> String {
         let body = toml::to_string(&self.spec).expect("a scenario spec serialises");
+        let notes: String = self
+            .notes
+            .iter()
+            .map(|n| format!("# Note: {n}\n"))
+            .collect();
         format!(
-            "# Resolved from {} by flexarm {}: every default filled in.\n{body}",
+            "# Resolved from {} by flexarm {}: every default filled in.\n{notes}{body}",
             self.source,
             env!("CARGO_PKG_VERSION")
         )
@@ -571,6 +693,7 @@ impl Scenario {
         let ctrl = self.controller()?;
         Ok(match self.sim.coupling {
             Coupling::Continuous => {
+                // resolve() turns a continuous coupling on any other plant into a sampled one.
                 if self.spec.plant.kind != PlantKind::Analytic {
                     return Err(Error::scenario(
                         &self.source,
