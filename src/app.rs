@@ -7,9 +7,9 @@ use std::path::Path;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::report::{self, SummaryRow};
-use crate::scenario::Scenario;
+use crate::scenario::{PlantKind, Scenario};
 use crate::sim::RunOutput;
 
 /// Options of a batch run.
@@ -59,12 +59,41 @@ pub fn run_batch(
             let output = sc.run(&mut |k| bar.set_position(k))?;
             bar.finish();
             let plant = sc.plant_name();
-            let dir = report::run_dir(out, sc, None);
+            let dir = report::run_dir(out, sc, sc.output_suffix());
             let plots = opts.plots.unwrap_or(sc.spec.output.plots);
             report::write_run(&dir, sc, plant, &output, plots)?;
             Ok(item(sc, plant, output))
         })
         .collect()
+}
+
+/// Each scenario on each of `plants` (`None`: on the plant its file names), in order: all
+/// plants of the first scenario, then the next. A run on the file's own plant writes
+/// `<out>/<name>/`, one on another plant `<out>/<name>-<plant>/` (see
+/// [`Scenario::output_suffix`]). Fails if two runs would write the same folder.
+pub fn on_plants(scenarios: Vec<Scenario>, plants: Option<&[PlantKind]>) -> Result<Vec<Scenario>> {
+    let mut out = Vec::new();
+    for sc in scenarios {
+        match plants {
+            None => out.push(sc),
+            Some(kinds) => {
+                for &k in kinds {
+                    out.push(sc.with_plant(k)?);
+                }
+            }
+        }
+    }
+    let mut seen = std::collections::HashSet::new();
+    for s in &out {
+        let folder = match s.output_suffix() {
+            Some(p) => format!("{}-{p}", s.spec.name),
+            None => s.spec.name.clone(),
+        };
+        if !seen.insert(folder.clone()) {
+            return Err(Error::Usage(format!("two runs would write the same folder '{folder}' (scenario names must differ); rename one")));
+        }
+    }
+    Ok(out)
 }
 
 fn item(sc: &Scenario, plant: &str, output: RunOutput) -> BatchItem {

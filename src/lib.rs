@@ -23,5 +23,6 @@ pub mod reference;
 pub mod report;
 pub mod scenario;
 pub mod sim;
+pub mod validate;
 
 pub use error::{Error, Result};

@@ -5,11 +5,12 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 
-use flexarm::app::{run_batch, BatchOptions};
+use flexarm::app::{on_plants, run_batch, BatchOptions};
 use flexarm::report::{summary_table, write_atomic};
-use flexarm::scenario::{collect_files, Scenario};
+use flexarm::scenario::{collect_files, PlantKind, Scenario};
+use flexarm::validate::{self, ValidateOptions};
 use flexarm::{Error, Result};
 
 #[derive(Parser)]
@@ -20,9 +21,12 @@ use flexarm::{Error, Result};
     long_about = "Benchmark suite for flexible-joint robot control.\n\n\
 With no subcommand, runs the paper's two experiments (scenario I: smoothed sine; scenario II: \
 prefiltered square; both with TL = 0.35 sin(0.63 t) and the paper's gains) from the scenarios \
-embedded in the binary, writes every result under results/, and prints a summary table.\n\n\
-Outputs per run, under <out>/<scenario name>/: scenario.toml (resolved, every default filled in), \
-trajectory.csv (SI units: s, rad, rad/s, V), metrics.json (angles in degrees), and PNG plots.\n\n\
+embedded in the binary on both plants (the analytic 4-state model, continuous coupling as in the \
+paper; the rapier multibody, sampled at the same 10 µs period), writes every result under \
+results/, and prints a summary table with one row per (scenario, plant).\n\n\
+Outputs per run, under <out>/<scenario name>/ (or <out>/<scenario name>-<plant>/ for a plant other \
+than the file's own): scenario.toml (resolved, every default filled in), trajectory.csv (SI units: \
+s, rad, rad/s, V), metrics.json (angles in degrees), and PNG plots.\n\n\
 Exit codes: 0 success; 1 a run failed (non-finite state, barrier stop, I/O); 2 bad input (scenario, URDF, usage)."
 )]
 struct Cli {
@@ -61,7 +65,72 @@ error naming the file, the field and what is allowed. Runs go in parallel; each 
         /// Scenario files or folders.
         #[arg(required = true)]
         scenarios: Vec<PathBuf>,
+        /// Run on this plant instead of the one each file names (`both`: on the analytic and
+        /// the rapier plant). A run on the file's own plant writes <out>/<name>/, one on
+        /// another plant <out>/<name>-<plant>/. Continuous coupling exists only for the
+        /// analytic plant: on rapier such a scenario runs sampled at its own period (noted in
+        /// its resolved scenario.toml).
+        #[arg(long, value_enum)]
+        plant: Option<PlantChoice>,
     },
+    /// Cross-validate the rapier plant against the analytic model (open-loop sweep + closed loop).
+    #[command(
+        long_about = "Cross-validate the rapier multibody plant against the analytic 4-state model.\n\n\
+Open loop: scenarios/openloop_sine.toml (Vm = 1 + 3 sin(2π·0.5 t) V, 5 s) and openloop_sine_tl.toml \
+(the same with TL = 0.35 sin(0.63 t)), embedded in the binary, on both plants with the same \
+voltage held every h, for each physics step h of --steps; the analytic plant integrates the same \
+held input with RK4 at ≤ 1e-4 s. Closed loop: the paper's paper_sine and paper_square (barrier \
+ISMC + SMD), sampled coupling at their 1e-5 s control period on both plants, rapier at each \
+physics step of --closed-steps, over a horizon of --closed-duration seconds.\n\n\
+Reports per case max|Δy|, max|Δα|, max|Δθ| (deg), max|ΔVm| (V, closed loop), the observed order \
+of convergence and the wall-clock cost per simulated second of each plant. Writes \
+<out>/validate/report.md (the Markdown table with units, steps, orders and costs, also printed \
+on stdout), <out>/validate/validate.csv and <out>/validate/convergence.png (log-log). The \
+default settings take about a minute on a 2-core machine (runs are sequential, so the costs \
+are single-thread)."
+    )]
+    Validate {
+        /// Physics steps of the open-loop sweep, s, comma-separated; each must divide 1 ms.
+        #[arg(long, value_delimiter = ',', default_values_t = vec![1e-3, 5e-4, 1e-4, 5e-5, 1e-5])]
+        steps: Vec<f64>,
+        /// rapier physics steps of the closed-loop cases, s, comma-separated; each must divide
+        /// the 1e-5 s control period.
+        #[arg(long, value_delimiter = ',', default_values_t = vec![1e-5, 5e-6])]
+        closed_steps: Vec<f64>,
+        /// Horizon of the closed-loop cases, s (the paper's files run 20 s; 6 s covers the
+        /// sine's onset and the square's first switch at 5 s and keeps the default run short).
+        #[arg(long, default_value_t = 6.0)]
+        closed_duration: f64,
+        /// Skip the closed-loop cases.
+        #[arg(long)]
+        no_closed_loop: bool,
+        /// Also compare the rapier variants (spring, damping, input sampling, substeps) on the
+        /// open-loop cases at 1e-3, 1e-4, 1e-5 s and write <out>/validate/variants.csv (adds
+        /// about a minute).
+        #[arg(long)]
+        variants: bool,
+    },
+}
+
+/// The `--plant` choice.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum PlantChoice {
+    /// The paper's 4-state model (RK4).
+    Analytic,
+    /// The multibody from the URDF in rapier3d-f64.
+    Rapier,
+    /// Both, one run each.
+    Both,
+}
+
+impl PlantChoice {
+    fn kinds(self) -> &'static [PlantKind] {
+        match self {
+            PlantChoice::Analytic => &[PlantKind::Analytic],
+            PlantChoice::Rapier => &[PlantKind::Rapier],
+            PlantChoice::Both => &[PlantKind::Analytic, PlantKind::Rapier],
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -83,30 +152,59 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
             .map_err(|e| Error::Usage(format!("--jobs {j}: {e}")))?;
     }
     let scenarios = match &cli.command {
-        None => Scenario::embedded(),
-        Some(Command::Run { scenarios }) => {
+        None => on_plants(Scenario::embedded(), Some(PlantChoice::Both.kinds()))?,
+        Some(Command::Run { scenarios, plant }) => {
             let files = collect_files(scenarios)?;
             if files.is_empty() {
                 return Err(Error::Usage(
                     "no scenario files found (give .toml files or folders holding them)".into(),
                 ));
             }
-            files
+            let parsed = files
                 .iter()
                 .map(|f| Scenario::from_file(f))
-                .collect::<Result<Vec<_>>>()?
+                .collect::<Result<Vec<_>>>()?;
+            on_plants(parsed, plant.map(PlantChoice::kinds))?
+        }
+        Some(Command::Validate {
+            steps,
+            closed_steps,
+            closed_duration,
+            no_closed_loop,
+            variants,
+        }) => {
+            let opts = ValidateOptions {
+                open_loop_steps: steps.clone(),
+                closed_loop_steps: closed_steps.clone(),
+                closed_loop_duration: *closed_duration,
+                closed_loop: !no_closed_loop,
+                variants: *variants,
+                progress: !cli.common.quiet,
+                plots: !cli.common.no_plots,
+            };
+            return run_validate(&opts, &cli.common);
         }
     };
-    let mut names = std::collections::HashSet::new();
-    for s in &scenarios {
-        if !names.insert(&s.spec.name) {
-            return Err(Error::Usage(format!(
-                "two scenarios share the name '{}' and would write the same folder; rename one",
-                s.spec.name
-            )));
-        }
-    }
     run_and_report(&scenarios, &cli.common)
+}
+
+fn run_validate(opts: &ValidateOptions, common: &Common) -> Result<ExitCode> {
+    let v = validate::run(opts)?;
+    let command = std::env::args()
+        .map(|a| if a.contains(' ') { format!("'{a}'") } else { a })
+        .collect::<Vec<_>>()
+        .join(" ");
+    let files = validate::write(&v, &common.out.join("validate"), &command)?;
+    println!("{}", validate::report_md(&v, &command));
+    println!(
+        "written: {}",
+        files
+            .iter()
+            .map(|f| f.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 fn run_and_report(scenarios: &[Scenario], common: &Common) -> Result<ExitCode> {
@@ -129,11 +227,7 @@ fn run_and_report(scenarios: &[Scenario], common: &Common) -> Result<ExitCode> {
         }
         failed |= i.output.stopped.is_some();
     }
-    println!(
-        "results: {}/<scenario>/ (scenario.toml, trajectory.csv, metrics.json, *.png); table: {}",
-        common.out.display(),
-        common.out.join("summary.md").display()
-    );
+    println!("results: {}/<scenario>[-<plant>]/ (scenario.toml, trajectory.csv, metrics.json, *.png); table: {}", common.out.display(), common.out.join("summary.md").display());
     Ok(if failed {
         ExitCode::from(1)
     } else {
