@@ -126,8 +126,17 @@ impl ArmDescription {
 
     /// Parses URDF text; `source` names it in errors.
     pub fn from_urdf_str(text: &str, source: &str) -> Result<Self> {
-        let doc = roxmltree::Document::parse(text)
-            .map_err(|e| Error::urdf(source, "robot", format!("malformed XML: {e}")))?;
+        let doc = roxmltree::Document::parse(text).map_err(|e| {
+            let pos = e.pos();
+            Error::urdf(
+                source,
+                "robot",
+                format!(
+                    "malformed XML at line {}, column {}: {e}; fix the XML syntax there (every element closed, attributes quoted; `xmllint --noout` shows the same error)",
+                    pos.row, pos.col
+                ),
+            )
+        })?;
         let robot_el = doc.root_element();
         if robot_el.tag_name().name() != "robot" {
             return Err(Error::urdf(
@@ -176,18 +185,18 @@ impl ArmDescription {
         }
         check_coaxial(&motor, &flex, source)?;
 
-        let body = |name: &str| -> Result<BodyDesc> {
+        let body = |name: &str, joint: &str| -> Result<BodyDesc> {
             let link = robot.links.iter().find(|l| l.name == name).ok_or_else(|| {
                 Error::urdf(
                     source,
                     "link",
-                    format!("no <link name=\"{name}\"> although a joint names it; add the link"),
+                    format!("no <link name=\"{name}\"> although <joint name=\"{joint}\"> names it as its child; add the link with its <inertial>, or fix the joint's <child link=...>"),
                 )
             })?;
             body_desc(link, source)
         };
-        let hub = body(&motor.child)?;
-        let arm = body(&flex.child)?;
+        let hub = body(&motor.child, &motor.name)?;
+        let arm = body(&flex.child, &flex.name)?;
         if !robot.links.iter().any(|l| l.name == motor.parent) {
             return Err(Error::urdf(
                 source,
@@ -309,7 +318,7 @@ impl Extensions {
                 Error::urdf(
                     source,
                     &el,
-                    format!("missing attribute {attr}: give it in {unit}, {rule}"),
+                    format!("missing attribute: add {attr}=\"…\" in {unit}, {rule}"),
                 )
             })?;
             let v: f64 = raw.trim().parse().map_err(|_| {
@@ -542,7 +551,7 @@ fn body_desc(link: &urdf_rs::Link, source: &str) -> Result<BodyDesc> {
             source,
             &format!("{el}><inertia"),
             format!(
-                "ixx={} iyy={} izz={} (ixy={} ixz={} iyz={}) kg m² is not positive definite: every principal moment must be > 0",
+                "ixx={} iyy={} izz={} (ixy={} ixz={} iyz={}) kg m² is not positive definite: every principal moment must be > 0 (a zero or negative moment is not a physical body; check signs and units)",
                 i.ixx, i.iyy, i.izz, i.ixy, i.ixz, i.iyz
             ),
         ));
