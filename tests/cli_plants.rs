@@ -1,0 +1,171 @@
+//! The command line's plant selection and `flexarm validate`, through the real binary.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn scratch(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("flexarm-cli-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn flexarm(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// A shipped scenario with a 10 ms horizon, written to `dir`.
+fn short_copy(name: &str, dir: &Path) -> PathBuf {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(format!("{name}.toml"));
+    let text = std::fs::read_to_string(src).unwrap();
+    let text = text
+        .replace("duration_s = 20.0", "duration_s = 0.01")
+        .replace("duration_s = 5.0", "duration_s = 0.01");
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// `--plant both`: the file's own plant writes `<out>/<name>/`, the other `<out>/<name>-<plant>/`;
+/// the summary has one row per (scenario, plant); a continuous-coupled file on rapier runs
+/// sampled and its resolved scenario.toml says so.
+#[test]
+fn plant_both_writes_one_folder_per_plant_and_one_row_each() {
+    let dir = scratch("both");
+    let (paper, ol) = (
+        short_copy("paper_sine", &dir),
+        short_copy("openloop_sine", &dir),
+    );
+    let out = dir.join("out");
+    let o = flexarm(&[
+        "run",
+        "-q",
+        "--no-plots",
+        "--plant",
+        "both",
+        "-o",
+        out.to_str().unwrap(),
+        paper.to_str().unwrap(),
+        ol.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for (folder, plant) in [
+        ("paper_sine", "analytic"),
+        ("paper_sine-rapier", "rapier"),
+        ("openloop_sine", "rapier"),
+        ("openloop_sine-analytic", "analytic"),
+    ] {
+        let m = std::fs::read_to_string(out.join(folder).join("metrics.json"))
+            .unwrap_or_else(|e| panic!("{folder}: {e}"));
+        assert!(
+            m.contains(&format!("\"plant\": \"{plant}\"")),
+            "{folder}: {m}"
+        );
+        let csv = std::fs::read_to_string(out.join(folder).join("trajectory.csv")).unwrap();
+        assert!(
+            csv.starts_with("t,xd,y,alpha,theta,y_dot,theta_dot,vm"),
+            "{folder}"
+        );
+    }
+    let resolved = std::fs::read_to_string(out.join("paper_sine-rapier/scenario.toml")).unwrap();
+    assert!(
+        resolved.contains("kind = \"rapier\"") && resolved.contains("coupling = \"sampled\""),
+        "{resolved}"
+    );
+    assert!(
+        resolved.contains(
+            "# Note: timing.coupling: continuous coupling exists only for the analytic plant"
+        ),
+        "{resolved}"
+    );
+    let own = std::fs::read_to_string(out.join("paper_sine/scenario.toml")).unwrap();
+    assert!(
+        own.contains("coupling = \"continuous\""),
+        "the analytic run keeps the paper's coupling"
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let rows = stdout
+        .lines()
+        .filter(|l| l.starts_with("| paper_sine |") || l.starts_with("| openloop_sine |"))
+        .count();
+    assert_eq!(rows, 4, "{stdout}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `flexarm validate` with a two-step open-loop sweep writes its report, CSV and plot, and
+/// observes first order (10 ± 3 per decade here is 2 ± 0.6 per halving: 0.72–1.26).
+#[test]
+fn validate_writes_report_csv_and_plot() {
+    let dir = scratch("validate");
+    let o = flexarm(&[
+        "validate",
+        "-q",
+        "--steps",
+        "1e-3,5e-4",
+        "--no-closed-loop",
+        "-o",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report = std::fs::read_to_string(dir.join("validate/report.md")).unwrap();
+    assert!(
+        report.contains("| openloop_sine | open | 1e-3 | 1e-3 |")
+            && report.contains("| openloop_sine_tl | open | 5e-4 | 5e-4 |"),
+        "{report}"
+    );
+    assert!(String::from_utf8_lossy(&o.stdout).contains("max abs Δy (deg)"));
+    let csv = std::fs::read_to_string(dir.join("validate/validate.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 5, "header + 2 cases × 2 steps: {csv}");
+    for line in csv.lines().skip(1).filter(|l| l.contains(",0.0005,")) {
+        let order: f64 = line.split(',').nth(10).unwrap().parse().unwrap();
+        assert!((0.72..=1.26).contains(&order), "order {order} in {line}");
+    }
+    assert!(
+        std::fs::metadata(dir.join("validate/convergence.png"))
+            .unwrap()
+            .len()
+            > 1000
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `validate --help` explains every option.
+#[test]
+fn validate_help_lists_every_option() {
+    let o = flexarm(&["validate", "--help"]);
+    let help = String::from_utf8_lossy(&o.stdout);
+    for opt in [
+        "--steps",
+        "--closed-steps",
+        "--closed-duration",
+        "--no-closed-loop",
+        "--variants",
+        "--out",
+        "--no-plots",
+        "--quiet",
+    ] {
+        assert!(help.contains(opt), "{opt} missing from:\n{help}");
+    }
+    assert!(help.contains("report.md") && help.contains("convergence.png"));
+}
+
+/// A bad `--steps` value is a usage error (exit 2), not a panic.
+#[test]
+fn validate_rejects_a_step_that_does_not_divide_the_comparison_interval() {
+    let o = flexarm(&[
+        "validate",
+        "-q",
+        "--steps",
+        "3e-4",
+        "--no-closed-loop",
+        "-o",
+        scratch("bad").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--steps 0.0003"));
+}

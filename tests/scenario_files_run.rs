@@ -1,0 +1,59 @@
+//! Every file in `scenarios/` parses, resolves and runs, on its own plant and on the other one,
+//! with a short horizon (the full runs are the CLI's job; this pins that no file rots).
+
+use std::path::{Path, PathBuf};
+
+use flexarm::scenario::{collect_files, PlantKind, Scenario};
+use flexarm::sim::Coupling;
+
+fn files() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let files = collect_files(&[dir]).unwrap();
+    assert!(
+        files.len() >= 10,
+        "scenarios/ holds the paper's 8 files and the 2 open-loop ones, found {}",
+        files.len()
+    );
+    files
+}
+
+/// 20 ms of each file on each plant (2000 ticks at 1e-5 s): every run completes with a finite
+/// state, and a continuous-coupled file runs sampled on rapier with that noted in its resolved
+/// scenario.toml.
+#[test]
+fn every_scenario_file_runs_on_both_plants_with_a_short_horizon() {
+    for f in files() {
+        let sc = Scenario::from_file(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        for kind in [PlantKind::Analytic, PlantKind::Rapier] {
+            let on = sc
+                .with_plant(kind)
+                .unwrap_or_else(|e| panic!("{} on {kind:?}: {e}", f.display()));
+            let mut spec = on.spec.clone();
+            spec.timing.duration_s = 0.02;
+            let short = Scenario::resolve(spec, &on.source, &on.dir).unwrap();
+            let out = short
+                .run(&mut |_| {})
+                .unwrap_or_else(|e| panic!("{} on {kind:?}: {e}", f.display()));
+            assert!(
+                out.stopped.is_none(),
+                "{} on {kind:?} stopped: {:?}",
+                f.display(),
+                out.stopped
+            );
+            assert!(out
+                .trajectory
+                .y
+                .iter()
+                .chain(&out.trajectory.vm)
+                .all(|v| v.is_finite()));
+            if kind == PlantKind::Rapier && sc.spec.timing.coupling == Coupling::Continuous {
+                let toml = on.resolved_toml();
+                assert!(
+                    toml.contains("coupling = \"sampled\"")
+                        && toml.contains("continuous coupling exists only for the analytic plant"),
+                    "{toml}"
+                );
+            }
+        }
+    }
+}
