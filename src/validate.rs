@@ -615,23 +615,18 @@ fn convergence_png(v: &Validation, path: &Path) -> Result<()> {
             )
         })
         .collect();
-    // A first-order reference line through the first case's finest point.
+    // A first-order reference line, 3 times above the first case's finest point (so that it
+    // does not hide the data).
     let (href, eref) = data
         .first()
         .and_then(|d| Some((*d.1.last()?, *d.2.last()?)))
         .unwrap_or((1e-5, 1e-3));
-    let hs: Vec<f64> = v
-        .options
-        .open_loop_steps
-        .iter()
-        .chain(&v.options.closed_loop_steps)
-        .copied()
-        .collect();
+    let hs: Vec<f64> = v.rows.iter().map(|r| r.physics_step).collect();
     let (hmin, hmax) = hs
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(a, b), h| (a.min(*h), b.max(*h)));
     let ref_x = vec![hmin, hmax];
-    let ref_y = vec![eref * hmin / href, eref * hmax / href];
+    let ref_y = vec![3.0 * eref * hmin / href, 3.0 * eref * hmax / href];
     let mut dy_series: Vec<Series> = data
         .iter()
         .map(|d| Series {
@@ -641,7 +636,7 @@ fn convergence_png(v: &Validation, path: &Path) -> Result<()> {
         })
         .collect();
     dy_series.push(Series {
-        label: "slope 1".into(),
+        label: "slope 1 (reference)".into(),
         x: &ref_x,
         y: &ref_y,
     });
