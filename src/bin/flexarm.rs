@@ -86,7 +86,7 @@ Reports per case max|Δy|, max|Δα|, max|Δθ| (deg), max|ΔVm| (V, closed loop
 of convergence and the wall-clock cost per simulated second of each plant. Writes \
 <out>/validate/report.md (the Markdown table with units, steps, orders and costs, also printed \
 on stdout), <out>/validate/validate.csv and <out>/validate/convergence.png (log-log). The \
-default settings take about a minute on a 2-core machine (runs are sequential, so the costs \
+default settings take about 30 s on a 2-core machine (runs are sequential, so the costs \
 are single-thread)."
     )]
     Validate {
@@ -106,7 +106,7 @@ are single-thread)."
         no_closed_loop: bool,
         /// Also compare the rapier variants (spring, damping, input sampling, substeps) on the
         /// open-loop cases at 1e-3, 1e-4, 1e-5 s and write <out>/validate/variants.csv (adds
-        /// about a minute).
+        /// 75 s).
         #[arg(long)]
         variants: bool,
     },

@@ -197,7 +197,9 @@ pub enum ReferenceSpec {
 #[serde(deny_unknown_fields, default)]
 pub struct TimingSpec {
     /// `continuous` (default for the analytic plant: the paper's continuous-time loop) or
-    /// `sampled` (controller every period_s, voltage held).
+    /// `sampled` (controller every period_s, voltage held). Continuous coupling exists only for
+    /// the analytic plant: on `plant.kind = "rapier"` a continuous scenario runs sampled at the
+    /// same period_s, and its resolved scenario.toml records that.
     pub coupling: Coupling,
     /// Controller period / recording tick T, s. Default 1e-5 (RK4 with the paper's SMD gains
     /// needs ≤ 2.78e-5 s; 1e-5 s is converged, DESIGN §3).
