@@ -106,7 +106,7 @@ are single-thread)."
         no_closed_loop: bool,
         /// Also compare the rapier variants (spring, damping, input sampling, substeps) on the
         /// open-loop cases at 1e-3, 1e-4, 1e-5 s and write <out>/validate/variants.csv (adds
-        /// 75 s).
+        /// about 75 s).
         #[arg(long)]
         variants: bool,
     },
