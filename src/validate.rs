@@ -603,7 +603,9 @@ pub fn write(v: &Validation, dir: &Path, command: &str) -> Result<Vec<PathBuf>> 
 fn convergence_png(v: &Validation, path: &Path) -> Result<()> {
     let mut cases: Vec<&str> = v.rows.iter().map(|r| r.case.as_str()).collect();
     cases.dedup();
-    let data: Vec<(String, Vec<f64>, Vec<f64>, Vec<f64>)> = cases
+    // (case, h, max|Δy|, max|Δα|) per case.
+    type Curve = (String, Vec<f64>, Vec<f64>, Vec<f64>);
+    let data: Vec<Curve> = cases
         .iter()
         .map(|c| {
             let rs: Vec<&CaseRow> = v.rows.iter().filter(|r| r.case == *c).collect();
@@ -829,4 +831,24 @@ fn variant_csv(rows: &[VariantRow]) -> String {
         );
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// e ∝ h gives order 1 and e ∝ h² order 2, from pairs and from the least-squares fit
+    /// (exact inputs: 1e-12 is round-off of a few logarithms).
+    #[test]
+    fn orders_of_power_laws() {
+        assert!((observed_order(1e-3, 2e-2, 1e-4, 2e-3).unwrap() - 1.0).abs() < 1e-12);
+        assert!((observed_order(2e-3, 4e-6, 1e-3, 1e-6).unwrap() - 2.0).abs() < 1e-12);
+        assert_eq!(observed_order(1e-3, 0.0, 1e-4, 1e-3), None);
+        let pts: Vec<(f64, f64)> = [1e-3, 5e-4, 1e-4, 1e-5]
+            .iter()
+            .map(|h| (*h, 7.0 * h * h))
+            .collect();
+        assert!((fitted_order(&pts).unwrap() - 2.0).abs() < 1e-12);
+        assert_eq!(fitted_order(&pts[..1]), None);
+    }
 }

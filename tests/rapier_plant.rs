@@ -338,7 +338,12 @@ impl Rng {
 /// A random state (angles ±π rad, rates ±10 rad/s), voltage (±10 V) and time (0–20 s).
 fn random_case(rng: &mut Rng) -> (State, f64, f64) {
     (
-        State::new(rng.sym(3.14), rng.sym(10.0), rng.sym(3.14), rng.sym(10.0)),
+        State::new(
+            rng.sym(std::f64::consts::PI),
+            rng.sym(10.0),
+            rng.sym(std::f64::consts::PI),
+            rng.sym(10.0),
+        ),
         rng.sym(10.0),
         20.0 * rng.next(),
     )
@@ -459,4 +464,38 @@ fn rapier_runs_are_byte_identical() {
         flexarm::report::trajectory_csv(&out.trajectory, out.bands.is_some())
     };
     assert_eq!(csv(), csv());
+}
+
+/// rapier puts bodies to sleep after about 0.5 s at rest, and a sleeping body ignores torques
+/// added without waking it (DESIGN §4). Sleeping is off: after 2 s at rest (Vm = 0), a 1 V
+/// step moves the arm as the analytic model does (within rapier's first-order error at
+/// h = 1e-3 s: measured 3.1e-4 rad in y and 1.2e-4 rad in θ after 0.2 s, bound 5e-4 rad; a
+/// sleeping arm would stay at 0 while the analytic one turns 0.2 rad).
+#[test]
+fn arm_left_at_rest_still_responds_to_the_motor() {
+    let desc = ArmDescription::srv02();
+    let mut r = RapierPlant::new(
+        &desc,
+        desc.params.clone(),
+        Disturbance::NONE,
+        RapierOptions::default(),
+    )
+    .unwrap();
+    let mut a = AnalyticPlant::new(desc.params.coefficients(), Disturbance::NONE, 10);
+    r.reset(&State::zeros());
+    a.reset(&State::zeros());
+    let h = 1e-3;
+    for k in 0..2200 {
+        let vm = if k < 2000 { 0.0 } else { 1.0 };
+        r.advance(k as f64 * h, h, vm).unwrap();
+        a.advance(k as f64 * h, h, vm).unwrap();
+    }
+    let (xr, xa) = (r.state(), a.state());
+    assert!(xa[2] > 0.15, "the analytic arm turned {} rad", xa[2]);
+    for i in [0, 2] {
+        assert!(
+            (xr[i] - xa[i]).abs() < 5e-4,
+            "rapier {xr:?} vs analytic {xa:?}"
+        );
+    }
 }

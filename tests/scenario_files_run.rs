@@ -57,3 +57,49 @@ fn every_scenario_file_runs_on_both_plants_with_a_short_horizon() {
         }
     }
 }
+
+/// `[plant.rapier]` is checked: a physics step that does not divide the control period, zero
+/// solver substeps and an unknown field are scenario errors (exit code 2) naming the field.
+#[test]
+fn rapier_options_are_validated_with_the_field_named() {
+    let base = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/openloop_sine.toml"),
+    )
+    .unwrap();
+    for (from, to, field) in [
+        (
+            "physics_step_s = 0.0",
+            "physics_step_s = 3e-6",
+            "plant.rapier.physics_step_s",
+        ),
+        (
+            "physics_step_s = 0.0",
+            "physics_step_s = -1e-6",
+            "plant.rapier.physics_step_s",
+        ),
+        (
+            "solver_substeps = 1",
+            "solver_substeps = 0",
+            "plant.rapier.solver_substeps",
+        ),
+        (
+            "solver_substeps = 1",
+            "solver_substeps = 1\nsubstep = 2",
+            "unknown field",
+        ),
+        (
+            "spring = \"explicit\"",
+            "spring = \"semi\"",
+            "unknown variant",
+        ),
+    ] {
+        assert!(base.contains(from));
+        let text = base.replace(from, to);
+        let err = match Scenario::from_str(&text, "bad.toml", Path::new("scenarios"), "bad") {
+            Ok(_) => panic!("{to:?} was accepted"),
+            Err(e) => e,
+        };
+        assert_eq!(err.exit_code(), 2, "{err}");
+        assert!(err.to_string().contains(field), "{to:?}: {err}");
+    }
+}

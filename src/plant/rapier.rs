@@ -281,7 +281,7 @@ impl RapierPlant {
         opts: RapierOptions,
     ) -> Result<Self> {
         let h = opts.physics_step_s;
-        if !(h.is_finite() && h >= 0.0) || !(1..=1000).contains(&opts.solver_substeps) {
+        if !(h.is_finite() && h >= 0.0 && (1..=1000).contains(&opts.solver_substeps)) {
             return Err(Error::Usage(format!(
                 "rapier plant options: physics_step_s = {h} (must be ≥ 0) and solver_substeps = {} (must be in 1..=1000)",
                 opts.solver_substeps
