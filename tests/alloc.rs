@@ -85,3 +85,51 @@ fn step_loop_allocates_nothing_per_tick() {
         assert_eq!(counts[0], 10, "{coupling:?}: setup allocations");
     }
 }
+
+/// On the rapier plant the loop itself adds no allocation either: per tick, the closed loop
+/// allocates exactly what rapier's own step does. (rapier 0.36 allocates inside every step —
+/// 8 small blocks here: its modified-body list, the multibody solver's dynamic vectors and the
+/// island solver's cursors; that is rapier's, not ours, and is reported in docs/PERFORMANCE.md.)
+#[test]
+fn rapier_loop_adds_no_allocation_to_rapier_step() {
+    use flexarm::plant::Plant;
+    let per_tick = |closed_loop: bool| {
+        let mut counts = vec![];
+        for ticks in [1_000u64, 5_000] {
+            let (s, cfg) = paper_sine(Coupling::Sampled, ticks);
+            let s = s.with_plant(flexarm::scenario::PlantKind::Rapier).unwrap();
+            let ctrl = s.controller().unwrap();
+            let mut plant = s.rapier_plant().unwrap();
+            let (n, _) = count(|| {
+                if closed_loop {
+                    assert!(run_sampled(
+                        &mut plant,
+                        ctrl.as_ref(),
+                        &s.reference,
+                        &cfg,
+                        &mut |_| {}
+                    )
+                    .stopped
+                    .is_none());
+                } else {
+                    for k in 0..ticks {
+                        plant
+                            .advance(k as f64 * cfg.period, cfg.period, 0.1)
+                            .unwrap();
+                    }
+                }
+            });
+            counts.push(n);
+        }
+        (counts[1] - counts[0]) as f64 / 4_000.0
+    };
+    let (bare, closed) = (per_tick(false), per_tick(true));
+    println!("allocations per tick: rapier step {bare}, closed loop {closed}");
+    assert!(bare > 0.0, "the counter sees rapier's internal allocations");
+    // rapier's own count wanders by a few allocations per thousand steps (its buffers' growth
+    // depends on the motion); an allocation made by the loop would add ≥ 1 per tick.
+    assert!(
+        (closed - bare).abs() < 0.05,
+        "the closed loop allocates more per tick ({closed}) than rapier's step ({bare})"
+    );
+}

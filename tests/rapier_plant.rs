@@ -288,11 +288,11 @@ fn rolled_urdf_frames_give_the_same_motion() {
 
 /// The paper's scenario I (barrier ISMC + SMD, smoothed sine, TL) on rapier stays close to the
 /// analytic plant in the same sampled loop (T = 1e-5 s, rapier one physics step per period)
-/// over the first 1 s (the onset, where |Vm| and α peak). Measured: max|Δy| = 1.63e-4°,
-/// max|Δα| = 2.2e-5°, max|ΔVm| = 4.1e-4 V (rapier's first-order error at h = 1e-5 s, fed
-/// back through the controller); bounds = measured × 2, wider than in open loop because the
-/// sampled loop touches the s2 barrier here on both plants (the clamp amplifies small
-/// differences). All are two orders below the loop's own tracking error (0.03°): the plants
+/// over the first 1 s (the onset, where |Vm| and α peak). Measured (discrete-time controller,
+/// the sampled default): max|Δy| = 1.64e-4°, max|Δα| = 2.9e-5°, max|ΔVm| = 5.5e-4 V (rapier's
+/// first-order error at h = 1e-5 s, fed back through the controller, whose inner barrier rides
+/// at 0.99 ε2 and so amplifies small differences); bounds ≈ measured × 1.5–2. All are two
+/// orders below the loop's own tracking error (0.02°): the plants
 /// are interchangeable for the paper's metrics, and a modelling error (e.g. a missing
 /// back-EMF term, 4.6 times Beq) would show at the degree level.
 #[test]
