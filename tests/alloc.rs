@@ -1,32 +1,35 @@
 //! The step loop allocates nothing: a counting global allocator watches a run of a few
-//! thousand ticks (only allocations made by the measuring thread are counted, so other tests'
-//! threads do not interfere).
+//! thousand ticks (allocations are counted per thread, so other tests' threads do not interfere).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use flexarm::scenario::Scenario;
 use flexarm::sim::{run_continuous, run_sampled, Coupling, SimConfig};
 
 struct Counting;
-static ALLOCS: AtomicU64 = AtomicU64::new(0);
-thread_local! { static WATCH: Cell<bool> = const { Cell::new(false) }; }
+thread_local! {
+    static WATCH: Cell<bool> = const { Cell::new(false) };
+    // Per thread, so tests watching at the same time on other threads do not add to it.
+    static ALLOCS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn bump() {
+    if WATCH.with(|w| w.get()) {
+        ALLOCS.with(|a| a.set(a.get() + 1));
+    }
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        if WATCH.with(|w| w.get()) {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
-        }
+        bump();
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        if WATCH.with(|w| w.get()) {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
-        }
+        bump();
         unsafe { System.realloc(p, l, n) }
     }
 }
@@ -36,11 +39,11 @@ static GLOBAL: Counting = Counting;
 
 /// Allocations made by `f` on this thread.
 fn count<R>(f: impl FnOnce() -> R) -> (u64, R) {
-    let before = ALLOCS.load(Ordering::Relaxed);
+    let before = ALLOCS.with(|a| a.get());
     WATCH.with(|w| w.set(true));
     let r = f();
     WATCH.with(|w| w.set(false));
-    (ALLOCS.load(Ordering::Relaxed) - before, r)
+    (ALLOCS.with(|a| a.get()) - before, r)
 }
 
 fn paper_sine(coupling: Coupling, ticks: u64) -> (Scenario, SimConfig) {
