@@ -1,8 +1,10 @@
 //! One simulated second of the paper's sine scenario, closed loop, at the default settings
-//! (period 1e-5 s): throughput in simulated seconds. IDs: `closed_loop/<plant>_<coupling>/1s`.
+//! (period 1e-5 s): throughput in simulated seconds. IDs: `closed_loop/<plant>_<coupling>/1s`
+//! (`analytic_continuous` is the paper's coupling and the scenario default; `analytic_sampled`
+//! and `rapier_sampled` run the sampled loop with the discrete-time controller).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use flexarm::scenario::Scenario;
+use flexarm::scenario::{PlantKind, Scenario};
 use flexarm::sim::Coupling;
 
 fn bench(c: &mut Criterion) {
@@ -29,6 +31,16 @@ fn bench(c: &mut Criterion) {
             b.iter(|| s.run(&mut |_| {}).unwrap())
         });
     }
+    // rapier runs the sampled loop (a continuous-coupled scenario is re-targeted to sampled).
+    let s = Scenario::embedded()
+        .remove(0)
+        .modified(|sp| sp.timing.duration_s = 1.0)
+        .unwrap()
+        .with_plant(PlantKind::Rapier)
+        .unwrap();
+    g.bench_with_input(BenchmarkId::new("rapier_sampled", "1s"), &s, |b, s| {
+        b.iter(|| s.run(&mut |_| {}).unwrap())
+    });
     g.finish();
 }
 
