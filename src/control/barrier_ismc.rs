@@ -219,7 +219,7 @@ mod tests {
     #[test]
     fn initial_states_put_both_surfaces_at_zero() {
         let x = State::new(0.01, 0.2, -0.03, 0.5);
-        let r = RefSample { xd: 0.1, xd_dot: 0.3, xd_ddot: -0.2, xd_dddot: 0.7 };
+        let r = RefSample { xd: 0.1, xd_dot: 0.3, xd_ddot: -0.2, xd_dddot: 0.7, xd_ddddot: 0.0 };
         for start in [SmdStart::Zero, SmdStart::Consistent] {
             let c = ctrl(start);
             let z = c.init(0.0, &x, &r);

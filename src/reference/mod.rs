@@ -3,13 +3,16 @@
 
 use std::f64::consts::PI;
 
-/// xd and its first three time derivatives at one instant: rad, rad/s, rad/s², rad/s³.
+/// xd and its first four time derivatives at one instant: rad, rad/s, rad/s², rad/s³, rad/s⁴.
+/// The fourth derivative is used only by the linear designs' model-inverse feedforward (the
+/// tip angle is the flat output of the 4-state model, so the feedforward voltage needs x⁗d).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RefSample {
     pub xd: f64,
     pub xd_dot: f64,
     pub xd_ddot: f64,
     pub xd_dddot: f64,
+    pub xd_ddddot: f64,
 }
 
 /// A reference signal. Every kind is a pure function of time (no state), so the simulator may
@@ -29,16 +32,16 @@ pub enum Reference {
 
 /// C4 onset window S(x) = 126x⁵ − 420x⁶ + 540x⁷ − 315x⁸ + 70x⁹ on [0, 1), 1 after, 0 before:
 /// S(0) = 0, S(1) = 1 and its first four derivatives vanish at both ends (DESIGN §3).
-/// Returns S and its first three derivatives with respect to x.
-pub fn onset_window(x: f64) -> [f64; 4] {
+/// Returns S and its first four derivatives with respect to x.
+pub fn onset_window(x: f64) -> [f64; 5] {
     if x <= 0.0 {
-        return [0.0; 4];
+        return [0.0; 5];
     }
     if x >= 1.0 {
-        return [1.0, 0.0, 0.0, 0.0];
+        return [1.0, 0.0, 0.0, 0.0, 0.0];
     }
     let c = [126.0, -420.0, 540.0, -315.0, 70.0]; // coefficients of x⁵..x⁹
-    let mut s = [0.0; 4];
+    let mut s = [0.0; 5];
     for (i, ci) in c.iter().enumerate() {
         let n = (i + 5) as i32;
         let nf = n as f64;
@@ -46,16 +49,19 @@ pub fn onset_window(x: f64) -> [f64; 4] {
         s[1] += ci * nf * x.powi(n - 1);
         s[2] += ci * nf * (nf - 1.0) * x.powi(n - 2);
         s[3] += ci * nf * (nf - 1.0) * (nf - 2.0) * x.powi(n - 3);
+        s[4] += ci * nf * (nf - 1.0) * (nf - 2.0) * (nf - 3.0) * x.powi(n - 4);
     }
     s
 }
 
-/// Step response of ωf⁴/(s + ωf)⁴ and its first three derivatives at τ ≥ 0 after the step:
+/// Step response of ωf⁴/(s + ωf)⁴ and its first four derivatives at τ ≥ 0 after the step:
 /// with q = ωf τ, h = 1 − e^{−q}(1 + q + q²/2 + q³/6), h' = ωf e^{−q} q³/6,
-/// h'' = ωf² e^{−q}(q²/2 − q³/6), h''' = ωf³ e^{−q}(q − q² + q³/6).
-fn prefilter_step(omega: f64, tau: f64) -> [f64; 4] {
+/// h'' = ωf² e^{−q}(q²/2 − q³/6), h''' = ωf³ e^{−q}(q − q² + q³/6),
+/// h'''' = ωf⁴ e^{−q}(1 − 3q + 3q²/2 − q³/6) (which jumps by ωf⁴ at the step: the filtered
+/// square is C³, not C⁴).
+fn prefilter_step(omega: f64, tau: f64) -> [f64; 5] {
     if tau < 0.0 {
-        return [0.0; 4];
+        return [0.0; 5];
     }
     let q = omega * tau;
     let e = (-q).exp();
@@ -64,6 +70,7 @@ fn prefilter_step(omega: f64, tau: f64) -> [f64; 4] {
         omega * e * q * q * q / 6.0,
         omega * omega * e * (q * q / 2.0 - q * q * q / 6.0),
         omega.powi(3) * e * (q - q * q + q * q * q / 6.0),
+        omega.powi(4) * e * (1.0 - 3.0 * q + 1.5 * q * q - q * q * q / 6.0),
     ]
 }
 
@@ -78,18 +85,20 @@ impl Reference {
             Reference::Sine { amplitude, freq_hz, phase, onset } => {
                 let w = 2.0 * PI * freq_hz;
                 let (sn, cs) = (w * t + phase).sin_cos();
-                let g = [amplitude * sn, amplitude * w * cs, -amplitude * w * w * sn, -amplitude * w * w * w * cs];
+                let w2 = w * w;
+                let g = [amplitude * sn, amplitude * w * cs, -amplitude * w2 * sn, -amplitude * w2 * w * cs, amplitude * w2 * w2 * sn];
                 if onset <= 0.0 || t >= onset {
-                    return RefSample { xd: g[0], xd_dot: g[1], xd_ddot: g[2], xd_dddot: g[3] };
+                    return RefSample { xd: g[0], xd_dot: g[1], xd_ddot: g[2], xd_dddot: g[3], xd_ddddot: g[4] };
                 }
                 let s = onset_window(t / onset);
-                let s = [s[0], s[1] / onset, s[2] / (onset * onset), s[3] / onset.powi(3)];
+                let s = [s[0], s[1] / onset, s[2] / (onset * onset), s[3] / onset.powi(3), s[4] / onset.powi(4)];
                 // Leibniz rule for (S g)^(n).
                 RefSample {
                     xd: s[0] * g[0],
                     xd_dot: s[1] * g[0] + s[0] * g[1],
                     xd_ddot: s[2] * g[0] + 2.0 * s[1] * g[1] + s[0] * g[2],
                     xd_dddot: s[3] * g[0] + 3.0 * s[2] * g[1] + 3.0 * s[1] * g[2] + s[0] * g[3],
+                    xd_ddddot: s[4] * g[0] + 4.0 * s[3] * g[1] + 6.0 * s[2] * g[2] + 4.0 * s[1] * g[3] + s[0] * g[4],
                 }
             }
             Reference::Square { amplitude, period } => {
@@ -109,15 +118,15 @@ impl Reference {
                 let level = |k: i64| if k % 2 == 0 { amplitude } else { -amplitude };
                 // Switches before `first_recent` have settled: their sum is the level held just
                 // before it.
-                let mut r = [if first_recent == 0 { 0.0 } else { level(first_recent - 1) }, 0.0, 0.0, 0.0];
+                let mut r = [if first_recent == 0 { 0.0 } else { level(first_recent - 1) }, 0.0, 0.0, 0.0, 0.0];
                 for k in first_recent..=last {
                     let jump = if k == 0 { amplitude } else { level(k) - level(k - 1) };
                     let h = prefilter_step(omega_f, t - k as f64 * half);
-                    for i in 0..4 {
+                    for i in 0..5 {
                         r[i] += jump * h[i];
                     }
                 }
-                RefSample { xd: r[0], xd_dot: r[1], xd_ddot: r[2], xd_dddot: r[3] }
+                RefSample { xd: r[0], xd_dot: r[1], xd_ddot: r[2], xd_dddot: r[3], xd_ddddot: r[4] }
             }
         }
     }
@@ -134,7 +143,8 @@ mod tests {
         let h = 1e-5;
         for &t in times {
             let (a, b, m) = (r.sample(t - h), r.sample(t + h), r.sample(t));
-            let pairs = [(a.xd, b.xd, m.xd_dot), (a.xd_dot, b.xd_dot, m.xd_ddot), (a.xd_ddot, b.xd_ddot, m.xd_dddot)];
+            let pairs =
+                [(a.xd, b.xd, m.xd_dot), (a.xd_dot, b.xd_dot, m.xd_ddot), (a.xd_ddot, b.xd_ddot, m.xd_dddot), (a.xd_dddot, b.xd_dddot, m.xd_ddddot)];
             for (i, (lo, hi, want)) in pairs.iter().enumerate() {
                 let fd = (hi - lo) / (2.0 * h);
                 let scale = want.abs().max(1.0);
