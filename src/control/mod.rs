@@ -3,16 +3,42 @@
 //! it (sampled coupling: over each period with the sample held; continuous coupling: together
 //! with the plant), so one law serves both couplings and never allocates.
 
+//!
+//! The paper's controller ([`BarrierIsmc`]) and the baselines it is compared with, all reading
+//! the same measured state x = [y, ẏ, θ, θ̇] and all subject to the simulator's saturation:
+//! - [`Lqr`]: full-state LQR (CARE solved by Newton–Kleinman) with reference feedforward;
+//! - [`PolePlacement`]: state feedback by Ackermann's formula (Quanser courseware poles);
+//! - [`Pid`]: PID on the tip angle, derivative filter, back-calculation anti-windup;
+//! - [`ClassicalIsmc`]: the barrier ISMC's surfaces with sign or boundary-layer switching;
+//! - [`SuperTwisting`]: the same surfaces with super-twisting switching.
+//!
+//! Each is tuned once by the rule written in its module doc, never per scenario.
+
 pub mod barrier_ismc;
+pub mod classical_ismc;
+pub mod ismc_core;
+pub mod linear;
+pub mod lqr;
+pub mod pid;
+pub mod pole_placement;
+pub mod super_twisting;
 
 pub use barrier_ismc::{BarrierIsmc, BarrierIsmcGains, SmdStart};
+pub use classical_ismc::{ClassicalIsmc, ClassicalIsmcGains, Switching};
+pub use ismc_core::SurfaceGains;
+pub use linear::Feedforward;
+pub use lqr::{Lqr, LqrWeights};
+pub use pid::{Pid, PidGains};
+pub use pole_placement::{PolePlacement, PoleSpec};
+pub use super_twisting::{SuperTwisting, SuperTwistingGains};
 
 use nalgebra::SVector;
 
 use crate::plant::State;
 use crate::reference::RefSample;
 
-/// Room for the internal states of any controller (the barrier ISMC uses 4: z1, z2, η, vo).
+/// Room for the internal states of any controller (the barrier ISMC uses 4: z1, z2, η, vo;
+/// the super-twisting ISMC 6: those and w1, w2).
 pub const MAX_CTRL_STATES: usize = 6;
 
 /// A controller's internal states; unused entries stay zero.
