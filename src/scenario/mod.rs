@@ -9,7 +9,10 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::control::{BarrierIsmc, BarrierIsmcGains, Controller, SmdStart};
+use crate::control::{
+    BarrierIsmc, BarrierIsmcGains, ClassicalIsmc, ClassicalIsmcGains, Controller, Feedforward, Lqr, LqrWeights, Pid, PidGains, PolePlacement,
+    PoleSpec, SmdStart, SuperTwisting, SuperTwistingGains, Switching,
+};
 use crate::error::{Error, Result};
 use crate::metrics::MetricsConfig;
 use crate::model::{ArmDescription, ArmParams, Disturbance};
@@ -90,6 +93,21 @@ pub enum PlantKind {
     Analytic,
 }
 
+impl ScenarioSpec {
+    /// This scenario on the plant `kind` (the comparison's `--plant`): the plant kind is
+    /// replaced, and the timing adapted to what that plant can run. Everything else (reference,
+    /// disturbance, stiffness, period, duration) stays, so runs on two plants are comparable.
+    pub fn set_plant(&mut self, kind: PlantKind) {
+        self.plant.kind = kind;
+        // A multibody plant runs sampled only; its arm goes here:
+        // `PlantKind::Rapier => self.timing.coupling = Coupling::Sampled,`
+        match kind {
+            // The analytic plant runs either coupling: keep the scenario's.
+            PlantKind::Analytic => {}
+        }
+    }
+}
+
 /// TL(t) = amplitude · sin(omega · t + phase).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -102,12 +120,83 @@ pub struct DisturbanceSpec {
     pub phase: f64,
 }
 
-/// The controller, by `kind`.
+/// The controller, by `kind`. Every baseline's defaults are its tuning rule's result (see the
+/// controller's doc); a scenario only needs `kind`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ControllerSpec {
     /// The paper's barrier ISMC + SMD.
     BarrierIsmc(BarrierIsmcSpec),
+    /// Full-state LQR with reference feedforward ([`crate::control::Lqr`]).
+    Lqr(LqrSpec),
+    /// Pole-placement state feedback by Ackermann's formula ([`crate::control::PolePlacement`]).
+    PolePlacement(PolePlacementSpec),
+    /// PID on the tip angle ([`crate::control::Pid`]).
+    Pid(PidSpec),
+    /// Classical ISMC on the barrier ISMC's surfaces, sign or boundary layer
+    /// ([`crate::control::ClassicalIsmc`]).
+    ClassicalIsmc(ClassicalIsmcSpec),
+    /// Super-twisting ISMC on the same surfaces ([`crate::control::SuperTwisting`]).
+    SuperTwisting(SuperTwistingSpec),
+}
+
+/// `kind = "lqr"`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LqrSpec {
+    /// `model_inverse` (default: track the nominal model's state along xd plus its
+    /// feedforward voltage) or `static` (regulate to [xd, 0, xd, 0], N̄ scaling).
+    pub feedforward: Feedforward,
+    /// `[controller.weights]`: q = diagonal of Q on [y, ẏ, θ, θ̇] (default [232, 0, 0, 0]), r
+    /// (default 1): slowest closed-loop pole at 20 rad/s.
+    pub weights: LqrWeights,
+}
+
+/// `kind = "pole_placement"`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PolePlacementSpec {
+    /// As for `lqr` (default `model_inverse`).
+    pub feedforward: Feedforward,
+    /// `[controller.poles]`: zeta (default 0.6), omega_n (rad/s, default 20), extra_poles
+    /// (s⁻¹, default [−30, −40]) — the Quanser courseware's specification.
+    pub poles: PoleSpec,
+}
+
+/// `kind = "pid"`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PidSpec {
+    /// `[controller.gains]`: kp (V/rad), ti_s, td_s, n, tt_s, anti_windup; defaults by the
+    /// Tyreus–Luyben rule on the nominal model.
+    pub gains: PidGains,
+}
+
+/// `kind = "classical_ismc"`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ClassicalIsmcSpec {
+    /// `sign` (default: the classical discontinuous law) or `boundary_layer` (sat(s/φ)).
+    pub switching: Switching,
+    /// `[controller.gains]`: the surfaces' c1..c4 and SMD ko, gamma_o, tau_o (paper Table 2),
+    /// k1, k2 (rad/s², default 1.911, 4.613 from the perturbation bound), phi1, phi2 (rad/s,
+    /// default 0.01).
+    pub gains: ClassicalIsmcGains,
+}
+
+impl Default for ClassicalIsmcSpec {
+    fn default() -> Self {
+        ClassicalIsmcSpec { switching: Switching::Sign, gains: ClassicalIsmcGains::default() }
+    }
+}
+
+/// `kind = "super_twisting"`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SuperTwistingSpec {
+    /// `[controller.gains]`: c1..c4, ko, gamma_o, tau_o (paper Table 2) and a1, b1, a2, b2
+    /// (default 4.356, 9.275, 43.56, 927.5 by Levant's rule).
+    pub gains: SuperTwistingGains,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -213,6 +302,8 @@ pub struct Scenario {
     pub spec: ScenarioSpec,
     /// Where it came from (path or embedded name), for messages.
     pub source: String,
+    /// The folder relative paths in it are resolved against.
+    pub dir: PathBuf,
     pub arm: ArmDescription,
     pub reference: Reference,
     pub sim: SimConfig,
@@ -359,7 +450,7 @@ impl Scenario {
             metrics: spec.metrics,
             x0: State::from_iterator(spec.plant.initial_state_deg.iter().map(|v| v.to_radians())),
         };
-        let scenario = Scenario { spec, source: source.to_string(), arm, reference, sim };
+        let scenario = Scenario { spec, source: source.to_string(), dir: dir.to_path_buf(), arm, reference, sim };
         // Controller (built once here to validate it).
         let ctrl = scenario.controller()?;
         if let Some(hmax) = ctrl.max_stable_step() {
@@ -375,6 +466,15 @@ impl Scenario {
             }
         }
         Ok(scenario)
+    }
+
+    /// A variant of this scenario: its spec changed by `edit`, then resolved and validated again
+    /// (same source and folder). The comparison uses it to swap the controller, the plant and
+    /// the duration.
+    pub fn variant(&self, edit: impl FnOnce(&mut ScenarioSpec)) -> Result<Scenario> {
+        let mut spec = self.spec.clone();
+        edit(&mut spec);
+        Self::resolve(spec, &self.source, &self.dir)
     }
 
     /// The true parameters of the simulated arm (stiffness scaled).
@@ -407,11 +507,41 @@ impl Scenario {
         }
     }
 
-    /// The controller, with the URDF's nominal parameters.
+    /// The controller, with the URDF's nominal parameters (and, for the PID's anti-windup,
+    /// the scenario's saturation limit).
     pub fn controller(&self) -> Result<Box<dyn Controller>> {
         let nominal = self.arm.params.coefficients();
         let bad = |field: &str, msg: String| Error::scenario(&self.source, field, msg);
+        let gain_error = |invalid: Option<(&str, f64)>| match invalid {
+            Some((name, v)) => Err(bad(&format!("controller.gains.{name}"), format!("{v}: must be a finite number > 0"))),
+            None => Ok(()),
+        };
         match &self.spec.controller {
+            ControllerSpec::Lqr(c) => {
+                let l = Lqr::new(c.weights, nominal, c.feedforward).map_err(|e| bad("controller.weights", format!("{e}")))?;
+                Ok(Box::new(l))
+            }
+            ControllerSpec::PolePlacement(c) => {
+                if let Err((f, m)) = c.poles.validate() {
+                    return Err(bad(&format!("controller.poles.{f}"), m));
+                }
+                let p = PolePlacement::new(c.poles, nominal, c.feedforward).map_err(|e| bad("controller.poles", format!("{e}")))?;
+                Ok(Box::new(p))
+            }
+            ControllerSpec::Pid(c) => {
+                if let Err((f, m)) = c.gains.validate() {
+                    return Err(bad(&format!("controller.gains.{f}"), m));
+                }
+                Ok(Box::new(Pid::new(c.gains, self.sim.saturation)))
+            }
+            ControllerSpec::ClassicalIsmc(c) => {
+                gain_error(c.gains.first_invalid())?;
+                Ok(Box::new(ClassicalIsmc::new(c.gains, c.switching, nominal)))
+            }
+            ControllerSpec::SuperTwisting(c) => {
+                gain_error(c.gains.first_invalid())?;
+                Ok(Box::new(SuperTwisting::new(c.gains, nominal)))
+            }
             ControllerSpec::BarrierIsmc(c) => {
                 let g = &c.gains;
                 for (name, v) in [
