@@ -11,9 +11,11 @@
 //! - [`sim`]: the closed loop (sampled or continuous coupling), with its timing documented;
 //! - [`metrics`]: every metric defined once, accumulated every tick;
 //! - [`scenario`]: TOML scenarios → runtime objects;
-//! - [`report`]: CSV, JSON, plots, summary tables, atomic file writes.
+//! - [`report`]: CSV, JSON, plots, summary tables, atomic file writes;
+//! - [`compare`]: every controller on every scenario, and the comparison's report.
 
 pub mod app;
+pub mod compare;
 pub mod control;
 pub mod error;
 pub mod metrics;
