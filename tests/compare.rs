@@ -1,0 +1,125 @@
+//! `flexarm compare` end to end on a tiny horizon: the report, the CSV tables and the overlay
+//! plots are written, the output is deterministic, the embedded default set matches the files
+//! on disk, and the command line reports bad input with exit code 2.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use flexarm::compare::{self, CompareOptions, CompareSet, EMBEDDED_SCENARIOS};
+use flexarm::scenario::PlantKind;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("flexarm-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// The default set on a 0.02 s horizon (7 controllers × 6 scenarios, 2000 ticks each) writes
+/// report.md with one section per scenario, the claim's verdict, metrics.csv with one row per
+/// run, one CSV and one PNG per scenario, and each run's resolved scenario and metrics. A
+/// second run (without plots, for speed) reproduces report.md's tables and every CSV byte for
+/// byte: the output does not depend on thread scheduling.
+#[test]
+fn compare_on_a_tiny_horizon_writes_report_csv_and_plots() {
+    let set = CompareSet::embedded().unwrap();
+    assert_eq!(set.controllers.len(), 7);
+    assert_eq!(set.scenarios.len(), 6);
+    let opts = CompareOptions { plants: vec![PlantKind::Analytic], duration: Some(0.02), progress: false, plots: true };
+    let out = tmp("compare");
+    let (results, files) = compare::compare(&set, &out, &opts).unwrap();
+    assert_eq!(results.len(), 42);
+    let dir = out.join("compare");
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    for s in &set.scenarios {
+        let key = format!("{}-analytic", s.spec.name);
+        assert!(report.contains(&format!("### {} (analytic plant)", s.spec.name)), "section for {key}");
+        let csv = std::fs::read_to_string(dir.join(format!("{key}.csv"))).unwrap();
+        assert_eq!(csv.lines().count(), 1 + 7, "{key}.csv: header + one row per controller");
+        let png = std::fs::read(dir.join(format!("{key}.png"))).unwrap();
+        assert!(png.starts_with(b"\x89PNG") && png.len() > 10_000, "{key}.png");
+        assert!(dir.join("runs").join(&key).join("lqr").join("scenario.toml").is_file());
+        assert!(dir.join("runs").join(&key).join("barrier_ismc").join("metrics.json").is_file());
+    }
+    for needle in
+        ["## What was compared", "## On what", "## What won", "## The paper's claim", "Newton–Kleinman", "Tyreus–Luyben", "**On the analytic plant"]
+    {
+        assert!(report.contains(needle), "report.md lacks '{needle}'");
+    }
+    let all = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    assert_eq!(all.lines().count(), 43);
+    assert!(all.lines().next().unwrap().contains("max_abs_alpha_residual_deg_after_1s"));
+    assert!(!all.contains("NaN") && !report.contains("NaN"), "never NaN in outputs");
+    assert!(files.iter().all(|f| f.exists()));
+
+    let out2 = tmp("compare2");
+    let opts2 = CompareOptions { plots: false, ..opts };
+    compare::compare(&set, &out2, &opts2).unwrap();
+    let dir2 = out2.join("compare");
+    for s in &set.scenarios {
+        let key = format!("{}-analytic.csv", s.spec.name);
+        assert_eq!(std::fs::read(dir.join(&key)).unwrap(), std::fs::read(dir2.join(&key)).unwrap(), "{key} differs between runs");
+    }
+    let strip = |r: &str| r.lines().filter(|l| !l.starts_with("![") && !l.is_empty()).collect::<Vec<_>>().join("\n");
+    assert_eq!(strip(&report), strip(&std::fs::read_to_string(dir2.join("report.md")).unwrap()), "report.md differs between runs");
+    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_dir_all(&out2);
+}
+
+/// The embedded default set is the file scenarios/compare/compare_paper.toml, its scenarios
+/// are byte-identical to the files on disk, and they are exactly the paper's sine and square
+/// scenarios without `_raw` (nominal and ±20 % stiffness).
+#[test]
+fn embedded_default_set_matches_the_files_on_disk() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    assert_eq!(compare::DEFAULT_SET, std::fs::read_to_string(root.join("scenarios/compare/compare_paper.toml")).unwrap());
+    for (path, text) in EMBEDDED_SCENARIOS {
+        let disk = std::fs::read_to_string(root.join("scenarios/compare").join(path)).unwrap();
+        assert_eq!(*text, disk, "{path}");
+    }
+    let mut want: Vec<String> = std::fs::read_dir(root.join("scenarios"))
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| (n.starts_with("paper_sine") || n.starts_with("paper_square")) && n.ends_with(".toml") && !n.contains("_raw"))
+        .collect();
+    want.sort();
+    let mut got: Vec<String> = EMBEDDED_SCENARIOS.iter().map(|(p, _)| p.trim_start_matches("../").to_string()).collect();
+    got.sort();
+    assert_eq!(got, want);
+    // And the set from disk resolves to the same thing as the embedded one.
+    let disk = CompareSet::from_file(&root.join("scenarios/compare/compare_paper.toml")).unwrap();
+    let emb = CompareSet::embedded().unwrap();
+    assert_eq!(disk.controllers, emb.controllers);
+    assert_eq!(disk.scenarios.iter().map(|s| s.spec.clone()).collect::<Vec<_>>(), emb.scenarios.iter().map(|s| s.spec.clone()).collect::<Vec<_>>());
+}
+
+/// The command line: a quick compare succeeds (exit 0) and writes the report; `--plant rapier`
+/// (not in this build), a bad duration and a malformed set file are input errors (exit 2)
+/// whose message names the problem.
+#[test]
+fn compare_command_line_and_its_errors() {
+    let exe = env!("CARGO_BIN_EXE_flexarm");
+    let out = tmp("cli");
+    let ok = Command::new(exe).args(["compare", "--duration", "0.01", "--no-plots", "-q", "-o"]).arg(&out).output().unwrap();
+    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+    assert!(out.join("compare/report.md").is_file());
+
+    let bad = Command::new(exe).args(["compare", "--plant", "rapier", "-q", "-o"]).arg(&out).output().unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("rapier"));
+
+    let bad = Command::new(exe).args(["compare", "--duration", "-1", "-q", "-o"]).arg(&out).output().unwrap();
+    assert_eq!(bad.status.code(), Some(2), "{}", String::from_utf8_lossy(&bad.stderr));
+
+    let set = out.join("bad_set.toml");
+    std::fs::write(&set, "scenarios = [\"nope.toml\"]\n[[controllers]]\nkind = \"lqr\"\n").unwrap();
+    let bad = Command::new(exe).args(["compare", "-q", "--set"]).arg(&set).arg("-o").arg(&out).output().unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    let msg = String::from_utf8_lossy(&bad.stderr);
+    assert!(msg.contains("bad_set.toml") && msg.contains("scenarios[0]") && msg.contains("nope.toml"), "{msg}");
+
+    std::fs::write(&set, "scenarios = []\ncontrollers = []\nextra = 1\n").unwrap();
+    let bad = Command::new(exe).args(["compare", "-q", "--set"]).arg(&set).arg("-o").arg(&out).output().unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("extra"));
+    let _ = std::fs::remove_dir_all(&out);
+}
