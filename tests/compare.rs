@@ -92,7 +92,8 @@ fn embedded_default_set_matches_the_files_on_disk() {
     assert_eq!(disk.scenarios.iter().map(|s| s.spec.clone()).collect::<Vec<_>>(), emb.scenarios.iter().map(|s| s.spec.clone()).collect::<Vec<_>>());
 }
 
-/// The command line: a quick compare succeeds (exit 0) and writes the report; `--plant rapier`
+/// The command line: a quick compare succeeds (exit 0) and writes the report, identical with
+/// one worker thread; `--plant rapier`
 /// (not in this build), a bad duration and a malformed set file are input errors (exit 2)
 /// whose message names the problem.
 #[test]
@@ -102,6 +103,14 @@ fn compare_command_line_and_its_errors() {
     let ok = Command::new(exe).args(["compare", "--duration", "0.01", "--no-plots", "-q", "-o"]).arg(&out).output().unwrap();
     assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
     assert!(out.join("compare/report.md").is_file());
+    // One worker thread gives the same tables as the default pool: the output does not depend
+    // on the number of threads.
+    let out1 = tmp("cli-j1");
+    let one = Command::new(exe).args(["compare", "--duration", "0.01", "--no-plots", "-q", "-j", "1", "-o"]).arg(&out1).output().unwrap();
+    assert!(one.status.success());
+    assert_eq!(std::fs::read(out.join("compare/metrics.csv")).unwrap(), std::fs::read(out1.join("compare/metrics.csv")).unwrap());
+    assert_eq!(std::fs::read(out.join("compare/report.md")).unwrap(), std::fs::read(out1.join("compare/report.md")).unwrap());
+    let _ = std::fs::remove_dir_all(&out1);
 
     let bad = Command::new(exe).args(["compare", "--plant", "rapier", "-q", "-o"]).arg(&out).output().unwrap();
     assert_eq!(bad.status.code(), Some(2));

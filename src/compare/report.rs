@@ -268,9 +268,15 @@ fn verdict<'a>(set: &'a CompareSet, g: &Group<'a>) -> Option<Verdict<'a>> {
     Some(Verdict { barrier: b, pairs, chatter_ratio })
 }
 
-/// "lower than lqr 0.06066 (8.4×), …; not lower than ismc_sign 7.1e-5 (0.01×)" for `key`.
-fn against(set: &CompareSet, v: &Verdict, key: &str, won: impl Fn(&Pair) -> bool) -> String {
+/// "lower than lqr 0.06066 (8.4×), …; not lower than ismc_sign 7.1e-5 (0.01×)" on `key`, each
+/// baseline judged on that metric alone (lower by more than [`TIE`]); a stopped baseline counts
+/// as beaten.
+fn against(set: &CompareSet, v: &Verdict, key: &str) -> String {
     let bv = metric(v.barrier, key).unwrap_or(f64::NAN);
+    let won = |p: &Pair| match (completed(p.baseline), metric(p.baseline, key)) {
+        (true, Some(x)) => completed(v.barrier) && lower(bv, x),
+        _ => completed(v.barrier),
+    };
     let item = |p: &Pair| match (completed(p.baseline), metric(p.baseline, key)) {
         (true, Some(x)) => format!("{} {} ({})", label(set, p.baseline), fmt_num(x), fmt_ratio(x, bv)),
         _ => format!("{} (stopped)", label(set, p.baseline)),
@@ -576,6 +582,9 @@ fn markdown(set: &CompareSet, opts: &CompareOptions, results: &[RunResult], gs: 
         env!("CARGO_PKG_VERSION")
     );
 
+    let summary_at = s.len();
+    let mut statements: Vec<String> = Vec::new();
+
     // What was compared.
     let _ = writeln!(s, "## What was compared\n");
     let _ = writeln!(
@@ -671,13 +680,13 @@ comparison uses one timing for all). Metrics are defined in `src/metrics/mod.rs`
                     "Claim on this scenario: **{}**.\n\n- Tracks better: {}. rms e1 {}; max|e1| after the transient {}.\n- Vibrates less: {}. Residual vibration {}. (Raw max|α| after the transient: {}.)\n- Chattering-free: {} — {chatter}. TV(Vm) {}.\n",
                     v.summary(),
                     mark(v.tracking()),
-                    against(set, &v, "rms_e1_deg", |p| p.tracks),
-                    against(set, &v, &k.e1_after, |p| p.tracks),
+                    against(set, &v, "rms_e1_deg"),
+                    against(set, &v, &k.e1_after),
                     mark(v.vibration()),
-                    against(set, &v, &k.residual, |p| p.vibrates),
-                    against(set, &v, &k.alpha_after, |p| p.vibrates),
+                    against(set, &v, &k.residual),
+                    against(set, &v, &k.alpha_after),
                     mark(v.chattering_free()),
-                    against(set, &v, TV, |p| p.smoother),
+                    against(set, &v, TV),
                 );
                 verdicts.push((g, v));
             }
@@ -749,74 +758,116 @@ that tracks); *chattering-free* = voltage total variation at most {CHATTER_FACTO
     }
     let _ = writeln!(s);
     for plant in &plants {
-        let vs: Vec<&(&Group, Verdict)> = verdicts.iter().filter(|(g, _)| g.plant == *plant).collect();
-        if vs.is_empty() {
-            continue;
+        if let Some((table, statement)) = claim_on_plant(set, plant, &verdicts) {
+            let _ = writeln!(s, "{table}\n\n{statement}\n");
+            statements.push(statement);
         }
-        let n = vs.len();
-        let _ = writeln!(s, "Against each baseline on the {plant} plant (number of the {n} scenarios where the barrier ISMC is better; median ratio baseline/barrier):\n");
-        let _ = writeln!(s, "| baseline | tracks better | median rms e1 ratio | vibrates less | median residual-vibration ratio | smoother Vm | median TV(Vm) ratio |\n|---|---:|---:|---:|---:|---:|---:|");
-        let mut always: Vec<&str> = Vec::new();
-        let mut not_always: Vec<String> = Vec::new();
-        for c in &set.controllers {
-            let pairs: Vec<(&Verdict, &Pair)> =
-                vs.iter().filter_map(|(_, v)| v.pairs.iter().find(|p| label(set, p.baseline) == c.label).map(|p| (v, p))).collect();
-            if pairs.is_empty() {
-                continue;
-            }
-            let median = |key: &dyn Fn(&Verdict) -> String| -> String {
-                let mut r: Vec<f64> = pairs
-                    .iter()
-                    .filter(|(_, p)| completed(p.baseline))
-                    .filter_map(|(v, p)| Some(metric(p.baseline, &key(v))? / metric(v.barrier, &key(v))?))
-                    .filter(|x| x.is_finite())
-                    .collect();
-                r.sort_by(f64::total_cmp);
-                if r.is_empty() {
-                    "–".into()
-                } else {
-                    fmt_num(if r.len() % 2 == 1 { r[r.len() / 2] } else { 0.5 * (r[r.len() / 2 - 1] + r[r.len() / 2]) })
-                }
-            };
-            let count = |f: fn(&Pair) -> bool| pairs.iter().filter(|(_, p)| f(p)).count();
-            let (nt, nv, ns) = (count(|p| p.tracks), count(|p| p.vibrates), count(|p| p.smoother));
-            let _ = writeln!(
-                s,
-                "| {} | {nt}/{n} | {} | {nv}/{n} | {} | {ns}/{n} | {} |",
-                c.label,
-                median(&|_| "rms_e1_deg".to_string()),
-                median(&|v| claim_keys(v.barrier).residual),
-                median(&|_| TV.to_string())
-            );
-            if nt == n && nv == n {
-                always.push(&c.label);
-            } else {
-                not_always.push(format!("{} (tracks better on {nt}/{n}, vibrates less on {nv}/{n})", c.label));
-            }
-        }
-        let count = |f: fn(&Verdict) -> bool| vs.iter().filter(|(_, v)| f(v)).count();
-        let (nt, nv, nc) = (count(|v| v.tracking()), count(|v| v.vibration()), count(|v| v.chattering_free()));
-        let nall = count(|v| v.tracking() && v.vibration() && v.chattering_free());
-        let statement = if nall == n {
-            format!("the paper's claim holds on all {n} scenarios")
-        } else if nall == 0 {
-            format!("the paper's claim as stated (better than every baseline) holds on none of the {n} scenarios")
-        } else {
-            format!("the paper's claim as stated (better than every baseline) holds on {nall} of the {n} scenarios")
-        };
-        let _ = writeln!(
-            s,
-            "\n**On the {plant} plant, {statement}.** The barrier ISMC tracks better than every baseline on {nt}/{n}, vibrates less than every baseline on {nv}/{n}, and is chattering-free on {nc}/{n}. {}{}\n",
-            if always.is_empty() { "It does not beat any baseline on both tracking and vibration everywhere. ".to_string() } else { format!("It tracks better and vibrates less than {} on every scenario. ", always.join(", ")) },
-            if not_always.is_empty() { String::new() } else { format!("Not everywhere against: {}.", not_always.join("; ")) }
-        );
     }
     let _ = writeln!(
         s,
         "Files: `metrics.csv` (every run), `<scenario>-<plant>.csv` and `.png` (per scenario), `runs/<scenario>-<plant>/<controller>/` \
 (each run's resolved scenario — rerun it with `flexarm run` — and its metrics.json)."
     );
+    let mut summary = String::from("## Summary\n\n");
+    for st in &statements {
+        let _ = writeln!(summary, "{st}\n");
+    }
+    let _ = writeln!(
+        summary,
+        "Overall order by mean rank over every ranked metric and scenario: {}. Details, definitions and the tuning of each controller below.\n",
+        overall.iter().map(|(l, r)| format!("{l} ({r:.2})")).collect::<Vec<_>>().join(", ")
+    );
+    s.insert_str(summary_at, &summary);
     s
+}
+
+/// The per-baseline table and the plain statement of the claim on one plant; `None` if no
+/// scenario on that plant was evaluated.
+fn claim_on_plant(set: &CompareSet, plant: &str, verdicts: &[(&Group, Verdict)]) -> Option<(String, String)> {
+    let vs: Vec<&(&Group, Verdict)> = verdicts.iter().filter(|(g, _)| g.plant == plant).collect();
+    if vs.is_empty() {
+        return None;
+    }
+    let n = vs.len();
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "Against each baseline on the {plant} plant (on how many of the {n} scenarios the barrier ISMC is better; median ratio baseline/barrier):\n"
+    );
+    let _ = write!(t, "| baseline | tracks better | median rms e1 ratio | vibrates less | median residual-vibration ratio | smoother Vm | median TV(Vm) ratio |\n|---|---:|---:|---:|---:|---:|---:|");
+    let (mut track, mut vib, mut smooth) =
+        ([Vec::new(), Vec::new(), Vec::new()], [Vec::new(), Vec::new(), Vec::new()], [Vec::new(), Vec::new(), Vec::new()]);
+    let bucket = |k: usize| {
+        if k == n {
+            0
+        } else if k == 0 {
+            2
+        } else {
+            1
+        }
+    };
+    for c in &set.controllers {
+        let pairs: Vec<(&Verdict, &Pair)> =
+            vs.iter().filter_map(|(_, v)| v.pairs.iter().find(|p| label(set, p.baseline) == c.label).map(|p| (v, p))).collect();
+        if pairs.is_empty() {
+            continue;
+        }
+        let ratios = |key: &dyn Fn(&Verdict) -> String| -> Vec<f64> {
+            let mut r: Vec<f64> = pairs
+                .iter()
+                .filter(|(_, p)| completed(p.baseline))
+                .filter_map(|(v, p)| Some(metric(p.baseline, &key(v))? / metric(v.barrier, &key(v))?))
+                .filter(|x| x.is_finite())
+                .collect();
+            r.sort_by(f64::total_cmp);
+            r
+        };
+        let median = |r: &[f64]| -> Option<f64> {
+            (!r.is_empty()).then(|| if r.len() % 2 == 1 { r[r.len() / 2] } else { 0.5 * (r[r.len() / 2 - 1] + r[r.len() / 2]) })
+        };
+        let shown = |m: Option<f64>| m.map_or("–".to_string(), fmt_num);
+        let (mt, mv, ms) =
+            (median(&ratios(&|_| "rms_e1_deg".into())), median(&ratios(&|v| claim_keys(v.barrier).residual)), median(&ratios(&|_| TV.into())));
+        let count = |f: fn(&Pair) -> bool| pairs.iter().filter(|(_, p)| f(p)).count();
+        let (nt, nv, ns) = (count(|p| p.tracks), count(|p| p.vibrates), count(|p| p.smoother));
+        let _ = write!(t, "\n| {} | {nt}/{n} | {} | {nv}/{n} | {} | {ns}/{n} | {} |", c.label, shown(mt), shown(mv), shown(ms));
+        let with = |k: usize, m: Option<f64>| {
+            if k == 0 || k == n {
+                format!("{} ({}×)", c.label, shown(m))
+            } else {
+                format!("{} ({k}/{n}, {}×)", c.label, shown(m))
+            }
+        };
+        track[bucket(nt)].push(with(nt, mt));
+        vib[bucket(nv)].push(with(nv, mv));
+        smooth[bucket(ns)].push(with(ns, ms));
+    }
+    let count = |f: fn(&Verdict) -> bool| vs.iter().filter(|(_, v)| f(v)).count();
+    let (nt, nv, nc) = (count(|v| v.tracking()), count(|v| v.vibration()), count(|v| v.chattering_free()));
+    let nall = count(|v| v.tracking() && v.vibration() && v.chattering_free());
+    let head = if nall == n {
+        format!("the paper's claim holds on all {n} scenarios")
+    } else if nall == 0 {
+        format!("the paper's claim as stated (better than every baseline) holds on none of the {n} scenarios")
+    } else {
+        format!("the paper's claim as stated (better than every baseline) holds on {nall} of the {n} scenarios")
+    };
+    let phrase = |b: &[Vec<String>; 3]| -> String {
+        let mut out = Vec::new();
+        for (list, when) in b.iter().zip(["on every scenario", "on some", "on none"]) {
+            if !list.is_empty() {
+                out.push(format!("than {} {when}", list.join(", ")));
+            }
+        }
+        out.join("; ")
+    };
+    let statement = format!(
+        "**On the {plant} plant, {head}.** The barrier ISMC tracks better than every baseline on {nt}/{n} scenarios, vibrates less than every baseline on {nv}/{n}, and is chattering-free on {nc}/{n}. One baseline at a time (in brackets the median ratio baseline/barrier; above 1 favours the barrier ISMC), it tracks better {}. It vibrates less {}. Its voltage is smoother (lower total variation) {} (a ratio near 1 is a tie).",
+        phrase(&track),
+        phrase(&vib),
+        phrase(&smooth)
+    );
+    Some((t, statement))
 }
 
 #[cfg(test)]
