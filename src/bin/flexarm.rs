@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use flexarm::app::{on_plants, run_batch, BatchOptions};
+use flexarm::compare::{self, CompareOptions, CompareSet};
 use flexarm::report::{summary_table, write_atomic};
 use flexarm::scenario::{collect_files, PlantKind, Scenario};
 use flexarm::validate::{self, ValidateOptions};
@@ -110,6 +111,31 @@ are single-thread)."
         #[arg(long)]
         variants: bool,
     },
+    /// Run every controller on every scenario and write a comparison report.
+    #[command(
+        long_about = "Run every controller of a comparison set on every scenario, in parallel, and write <out>/compare/report.md (what was compared, on what, how tuned; per scenario a metrics table, a ranking and the check of the paper's claim; what won), the tables as CSV, one overlay PNG per scenario and plant (e1, α, Vm; whole run and zoomed after the transient) and each run's resolved scenario and metrics under <out>/compare/runs/.
+
+Default: the embedded set scenarios/compare/compare_paper.toml — the barrier ISMC, LQR, pole placement, PID, classical ISMC (sign and boundary layer) and super-twisting ISMC on the paper's sine and square, nominal and ±20 % stiffness, with the disturbance (42 runs of 20 s at the paper's 1e-5 s; about a minute on 2 cores). Scenario files given on the command line replace the set's scenarios (their own [controller] is ignored); --set names another set file.
+
+Every run keeps its scenario's period: the comparison is at one timing for all controllers. --duration shortens every run.
+
+Exit codes: 0 the comparison ran (a controller that diverges is a result, reported in the tables); 1 I/O failure; 2 bad input."
+    )]
+    Compare {
+        /// Scenario files or folders (default: the set's scenarios).
+        scenarios: Vec<PathBuf>,
+        /// A comparison set file: `scenarios = [...]` and `[[controllers]]` tables (default: the embedded
+        /// scenarios/compare/compare_paper.toml).
+        #[arg(long)]
+        set: Option<PathBuf>,
+        /// Plant(s) to run on: analytic (default), rapier (sampled at the scenarios' period,
+        /// ~0.6 s per simulated second per run) or both.
+        #[arg(long, value_enum, default_value_t = PlantChoice::Analytic)]
+        plant: PlantChoice,
+        /// Simulated time of every run, s (overrides the scenarios' timing.duration_s; the period is kept).
+        #[arg(long)]
+        duration: Option<f64>,
+    },
 }
 
 /// The `--plant` choice.
@@ -151,6 +177,15 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
             .build_global()
             .map_err(|e| Error::Usage(format!("--jobs {j}: {e}")))?;
     }
+    if let Some(Command::Compare {
+        scenarios,
+        set,
+        plant,
+        duration,
+    }) = &cli.command
+    {
+        return run_compare(scenarios, set.as_deref(), *plant, *duration, &cli.common);
+    }
     let scenarios = match &cli.command {
         None => on_plants(Scenario::embedded(), Some(PlantChoice::Both.kinds()))?,
         Some(Command::Run { scenarios, plant }) => {
@@ -184,6 +219,7 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
             };
             return run_validate(&opts, &cli.common);
         }
+        Some(Command::Compare { .. }) => unreachable!("dispatched above"),
     };
     run_and_report(&scenarios, &cli.common)
 }
@@ -203,6 +239,66 @@ fn run_validate(opts: &ValidateOptions, common: &Common) -> Result<ExitCode> {
             .map(|f| f.display().to_string())
             .collect::<Vec<_>>()
             .join(", ")
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn run_compare(
+    files: &[PathBuf],
+    set: Option<&std::path::Path>,
+    plant: PlantChoice,
+    duration: Option<f64>,
+    common: &Common,
+) -> Result<ExitCode> {
+    let plants = plant.kinds().to_vec();
+    let mut set = match set {
+        Some(p) => CompareSet::from_file(p)?,
+        None => CompareSet::embedded()?,
+    };
+    if !files.is_empty() {
+        let files = collect_files(files)?;
+        if files.is_empty() {
+            return Err(Error::Usage(
+                "no scenario files found (give .toml files or folders holding them)".into(),
+            ));
+        }
+        set = set.with_scenarios(
+            files
+                .iter()
+                .map(|f| Scenario::from_file(f))
+                .collect::<Result<Vec<_>>>()?,
+        )?;
+    }
+    let opts = CompareOptions {
+        plants,
+        duration,
+        progress: !common.quiet,
+        plots: !common.no_plots,
+    };
+    let start = std::time::Instant::now();
+    let (results, files) = compare::compare(&set, &common.out, &opts)?;
+    let stopped: Vec<String> = results
+        .iter()
+        .filter_map(|r| {
+            r.output
+                .stopped
+                .as_ref()
+                .map(|e| format!("{} ({}): {e}", r.planned.run.spec.name, r.planned.plant))
+        })
+        .collect();
+    for n in &stopped {
+        eprintln!("note: run stopped early: {n}");
+    }
+    let report = files
+        .iter()
+        .find(|f| f.ends_with("report.md"))
+        .cloned()
+        .unwrap_or_default();
+    println!(
+        "{} runs in {:.1} s; report: {}",
+        results.len(),
+        start.elapsed().as_secs_f64(),
+        report.display()
     );
     Ok(ExitCode::SUCCESS)
 }

@@ -245,6 +245,7 @@ mod tests {
             xd_dot: 0.3,
             xd_ddot: -0.2,
             xd_dddot: 0.7,
+            xd_ddddot: 0.0,
         };
         for start in [SmdStart::Zero, SmdStart::Consistent] {
             let c = ctrl(start);
