@@ -1,10 +1,12 @@
-//! One update of each controller: the output evaluation at the tick plus the RK4 integration of
-//! its internal states over one period (what the sampled loop does per tick). IDs:
-//! `controller_step/<controller>/<period>`.
+//! One update of each controller as the default sampled loop runs it: the law's evaluation at
+//! the tick plus the forward-Euler step of its internal states (the discrete-time law, reusing
+//! that evaluation), on seeded states along the paper's sine. IDs:
+//! `controller_step/<controller label>/<period>` for every controller of the comparison set.
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use flexarm::compare::CompareSet;
 use flexarm::plant::State;
 use flexarm::scenario::Scenario;
 
@@ -12,9 +14,8 @@ const T: f64 = 1e-5;
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("controller_step");
-    let s = &Scenario::embedded()[0];
-    let ctrl = s.controller().unwrap();
-    // Seeded states along the paper's sine: a deterministic LCG picks small offsets.
+    let base = Scenario::embedded().remove(0);
+    // Seeded states near the reference: a deterministic LCG picks small offsets.
     let mut seed = 0x2545F4914F6CDD1Du64;
     let mut rnd = || {
         seed = seed
@@ -25,43 +26,31 @@ fn bench(c: &mut Criterion) {
     let samples: Vec<(f64, State)> = (0..1024)
         .map(|i| {
             let t = 1.0 + i as f64 * 1e-3;
-            let r = s.reference.sample(t);
-            (
-                t,
-                State::new(
-                    r.xd + 1e-4 * rnd(),
-                    r.xd_dot + 1e-3 * rnd(),
-                    r.xd + 1e-3 * rnd(),
-                    r.xd_dot + 1e-2 * rnd(),
-                ),
-            )
+            let r = base.reference.sample(t);
+            let (y, yd) = (r.xd + 1e-4 * rnd(), r.xd_dot + 1e-3 * rnd());
+            (t, State::new(y, yd, y + 1e-3 * rnd(), yd + 1e-2 * rnd()))
         })
         .collect();
-    let mut z = ctrl.init(1.0, &samples[0].1, &s.reference.sample(1.0));
-    let mut i = 0usize;
-    g.bench_with_input(BenchmarkId::new(ctrl.name(), T), &T, |b, &h| {
-        b.iter(|| {
-            let (t, x) = samples[i & 1023];
-            i += 1;
-            let ev = ctrl.eval(t, &x, &s.reference.sample(t), &z);
-            black_box(ev.vm);
-            // RK4 over the period with the sample held.
-            let f = |tt: f64, zz: &flexarm::control::CtrlState| {
-                ctrl.eval(tt, &x, &s.reference.sample(tt), zz).zdot
-            };
-            let k1 = f(t, &z);
-            let k2 = f(t + h / 2.0, &(z + k1 * (h / 2.0)));
-            let k3 = f(t + h / 2.0, &(z + k2 * (h / 2.0)));
-            let k4 = f(t + h, &(z + k3 * h));
-            let zn = z + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
-            // Keep z bounded: restart from the first sample's state every 1024 steps.
-            z = if i & 1023 == 0 {
-                ctrl.init(t, &x, &s.reference.sample(t))
-            } else {
-                zn
-            };
-        })
-    });
+    for entry in CompareSet::embedded().unwrap().controllers {
+        let s = base
+            .modified(|sp| sp.controller = entry.spec.clone())
+            .unwrap();
+        let ctrl = s.controller().unwrap();
+        let reference = s.reference.clone();
+        let z0 = ctrl.init(1.0, &samples[0].1, &reference.sample(1.0));
+        let mut z = z0;
+        let mut i = 0usize;
+        g.bench_with_input(BenchmarkId::new(&entry.label, T), &T, |b, &h| {
+            b.iter(|| {
+                let (t, x) = samples[i & 1023];
+                i += 1;
+                let ev = ctrl.eval(t, &x, &reference.sample(t), &z);
+                black_box(ev.vm);
+                // Restart every 1024 steps so the states stay bounded over any run length.
+                z = if i & 1023 == 0 { z0 } else { z + ev.zdot * h };
+            })
+        });
+    }
     g.finish();
 }
 

@@ -146,7 +146,10 @@ fn every_controller_tracks_the_paper_sine_with_a_bounded_error() {
             name(&c),
             out.stopped
         );
-        let e = out.metrics.max_abs_e1_deg_after;
+        let e = out
+            .metrics
+            .max_abs_e1_deg_after
+            .expect("the run covers the window");
         assert!(
             e < bound && e.is_finite(),
             "{}: max|e1| after 0.5 s = {e}° (bound {bound}°)",

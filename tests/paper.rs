@@ -25,7 +25,10 @@ fn headline(s: &Scenario) -> Vec<(&'static str, f64)> {
         ("rms_e1_deg", m.rms_e1_deg),
         ("iae_e1", m.iae_e1),
         ("max_abs_alpha_deg", m.max_abs_alpha_deg),
-        ("max_abs_alpha_deg_after", m.max_abs_alpha_deg_after),
+        (
+            "max_abs_alpha_deg_after",
+            m.max_abs_alpha_deg_after.unwrap(),
+        ),
         ("max_abs_vm", m.max_abs_vm),
         ("vm_energy", m.vm_energy),
         ("max_abs_s1_ratio", m.max_abs_s1_ratio.unwrap()),

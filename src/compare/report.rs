@@ -78,6 +78,9 @@ pub fn fmt_num(v: f64) -> String {
 
 /// x/b as "3.2×", with 0/0 = "1×" and x/0 = "∞×" (never NaN in a report).
 fn fmt_ratio(x: f64, b: f64) -> String {
+    if !(x.is_finite() && b.is_finite()) {
+        return "–".into();
+    }
     if b == 0.0 {
         return if x == 0.0 {
             "1×".into()
@@ -332,7 +335,9 @@ fn verdict<'a>(set: &'a CompareSet, g: &Group<'a>) -> Option<Verdict<'a>> {
 /// baseline judged on that metric alone (lower by more than [`TIE`]); a stopped baseline counts
 /// as beaten.
 fn against(set: &CompareSet, v: &Verdict, key: &str) -> String {
-    let bv = metric(v.barrier, key).unwrap_or(f64::NAN);
+    let Some(bv) = metric(v.barrier, key) else {
+        return "– (the runs end before this metric's window starts)".into();
+    };
     let won = |p: &Pair| match (completed(p.baseline), metric(p.baseline, key)) {
         (true, Some(x)) => completed(v.barrier) && lower(bv, x),
         _ => completed(v.barrier),

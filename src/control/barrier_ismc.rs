@@ -96,12 +96,15 @@ pub enum SmdStart {
 /// [`Controller::max_stable_step`].
 #[derive(Clone, Debug)]
 pub struct BarrierIsmc {
-    pub gains: BarrierIsmcGains,
+    gains: BarrierIsmcGains,
     /// The controller's nominal model.
-    pub nominal: Coefficients,
-    pub smd_start: SmdStart,
+    nominal: Coefficients,
+    smd_start: SmdStart,
     /// κ of the escape clamp, in (0, 1).
     pub barrier_clamp: f64,
+    /// 1/a1n, 1/F2n, 1/τo: the law's divisions by constants, done once (the gains and the
+    /// nominal model are fixed at construction for this reason).
+    inv: [f64; 3],
 }
 
 /// Index of each internal state in [`CtrlState`].
@@ -129,7 +132,18 @@ impl BarrierIsmc {
             nominal,
             smd_start,
             barrier_clamp: 0.999,
+            inv: [1.0 / nominal.a1, 1.0 / nominal.f2, 1.0 / gains.tau_o],
         }
+    }
+
+    /// The gains (fixed at construction).
+    pub fn gains(&self) -> &BarrierIsmcGains {
+        &self.gains
+    }
+
+    /// The nominal model the law uses (fixed at construction).
+    pub fn nominal(&self) -> &Coefficients {
+        &self.nominal
     }
 
     /// Virtual control u and its link-loop pieces (e1, e2, s1, escaped) at (x, r, z1).
@@ -141,7 +155,7 @@ impl BarrierIsmc {
         let uo = r.xd_ddot - g.c1 * e1 - g.c2 * e2;
         let s1 = e2 + z1;
         let (us, esc) = barrier(s1, g.eps1, g.lambda1, self.barrier_clamp);
-        ((uo + us) / self.nominal.a1, e1, e2, s1, esc)
+        ((uo + us) * self.inv[0], e1, e2, s1, esc)
     }
 }
 
@@ -196,13 +210,13 @@ impl Controller for BarrierIsmc {
         let vmn = -fn_ - g.c3 * e3 - g.c4 * e4;
         let s2 = e4 + z[Z2];
         let (vms, esc2) = barrier(s2, g.eps2, g.lambda2, self.barrier_clamp);
-        let vm = -(vmn + vms) / n.f2;
+        let vm = -(vmn + vms) * self.inv[1];
 
         let mut zdot = CtrlState::zeros();
         zdot[Z1] = g.c1 * e1 + g.c2 * e2;
         zdot[Z2] = g.c3 * e3 + g.c4 * e4;
         zdot[ETA] = phi;
-        zdot[VO] = (-z[VO] + phi) / g.tau_o;
+        zdot[VO] = (phi - z[VO]) * self.inv[2];
         Eval {
             vm,
             zdot,

@@ -3,12 +3,13 @@
 //!
 //! Definitions, for tick samples (t_k, e1_k, α_k, Vm_k), k = 0..N, t_N = T_end:
 //! - `max_abs_e1_deg` = max_k |e1_k|; `max_abs_e1_deg_after_<a>s` the same over t_k ≥ a
-//!   (a = [`MetricsConfig::e1_after`], default 0.5 s, written `0p5`);
+//!   (a = [`MetricsConfig::e1_after`], default 0.5 s, written `0p5`; null if the run ends
+//!   before a);
 //! - `rms_e1_deg` = sqrt(∫ e1² dt / T_end);  `iae_e1` = ∫ |e1| dt (deg s);
 //!   `ise_e1` = ∫ e1² dt (deg² s);  `itae_e1` = ∫ t |e1| dt (deg s²); integrals by the
 //!   trapezoidal rule over the ticks;
 //! - `max_abs_alpha_deg`, `max_abs_alpha_deg_after_<b>s` (b = [`MetricsConfig::alpha_after`],
-//!   default 1 s) for the deflection α = y − θ;
+//!   default 1 s, null if the run ends before b) for the deflection α = y − θ;
 //! - `max_abs_vm` (V); `vm_total_variation_per_s` = Σ_k |Vm_k − Vm_{k−1}| / T_end (V/s, a
 //!   chattering index: a smooth signal's is its mean |V̇m|); `vm_energy` = ∫ Vm² dt (V² s);
 //! - `max_abs_s1_ratio`, `max_abs_s2_ratio` = max_k |s_i|/ε_i for barrier controllers, null
@@ -52,13 +53,15 @@ fn key_seconds(v: f64) -> String {
 pub struct Metrics {
     pub config: MetricsConfig,
     pub max_abs_e1_deg: f64,
-    pub max_abs_e1_deg_after: f64,
+    /// `None` when the run ends before the window starts.
+    pub max_abs_e1_deg_after: Option<f64>,
     pub rms_e1_deg: f64,
     pub iae_e1: f64,
     pub ise_e1: f64,
     pub itae_e1: f64,
     pub max_abs_alpha_deg: f64,
-    pub max_abs_alpha_deg_after: f64,
+    /// `None` when the run ends before the window starts.
+    pub max_abs_alpha_deg_after: Option<f64>,
     pub max_abs_vm: f64,
     pub vm_total_variation_per_s: f64,
     pub vm_energy: f64,
@@ -83,7 +86,7 @@ impl Metrics {
                     "max_abs_e1_deg_after_{}s",
                     key_seconds(self.config.e1_after)
                 ),
-                num(self.max_abs_e1_deg_after),
+                opt(self.max_abs_e1_deg_after),
             ),
             ("rms_e1_deg".into(), num(self.rms_e1_deg)),
             ("iae_e1".into(), num(self.iae_e1)),
@@ -95,7 +98,7 @@ impl Metrics {
                     "max_abs_alpha_deg_after_{}s",
                     key_seconds(self.config.alpha_after)
                 ),
-                num(self.max_abs_alpha_deg_after),
+                opt(self.max_abs_alpha_deg_after),
             ),
             ("max_abs_vm".into(), num(self.max_abs_vm)),
             (
@@ -123,14 +126,20 @@ impl Metrics {
     }
 }
 
-/// Running accumulator of [`Metrics`], fed once per tick. No allocation.
+/// Running accumulator of [`Metrics`], fed once per tick. No allocation. Sums are kept in SI
+/// units (rad, V) and without the trapezoid's ½ and the degree factors, which are applied once
+/// in [`MetricsAcc::finish`].
 #[derive(Clone, Debug)]
 pub struct MetricsAcc {
     config: MetricsConfig,
-    prev: Option<(f64, f64, f64)>, // (t, |e1|, vm)
+    n: u64,
     t0: f64,
-    t_last: f64,
+    /// The previous sample: t, |e1|, Vm.
+    tp: f64,
+    ep: f64,
+    vp: f64,
     max_e1: f64,
+    /// −1 until the window starts (a sentinel: |e1| ≥ 0), so no branch on an Option per tick.
     max_e1_after: f64,
     iae: f64,
     ise: f64,
@@ -150,16 +159,18 @@ impl MetricsAcc {
     pub fn new(config: MetricsConfig, with_surfaces: bool) -> Self {
         MetricsAcc {
             config,
-            prev: None,
+            n: 0,
             t0: 0.0,
-            t_last: 0.0,
+            tp: 0.0,
+            ep: 0.0,
+            vp: 0.0,
             max_e1: 0.0,
-            max_e1_after: 0.0,
+            max_e1_after: -1.0,
             iae: 0.0,
             ise: 0.0,
             itae: 0.0,
             max_alpha: 0.0,
-            max_alpha_after: 0.0,
+            max_alpha_after: -1.0,
             max_vm: 0.0,
             tv_vm: 0.0,
             energy_vm: 0.0,
@@ -173,8 +184,8 @@ impl MetricsAcc {
     /// the sliding variables' ratios |s_i|/ε_i.
     #[inline]
     pub fn push(&mut self, t: f64, e1: f64, alpha: f64, vm: f64, s_ratio: [f64; 2]) {
-        let e = e1.abs().to_degrees();
-        let a = alpha.abs().to_degrees();
+        let e = e1.abs();
+        let a = alpha.abs();
         self.max_e1 = self.max_e1.max(e);
         if t >= self.config.e1_after {
             self.max_e1_after = self.max_e1_after.max(e);
@@ -188,19 +199,18 @@ impl MetricsAcc {
             m[0] = m[0].max(s_ratio[0].abs());
             m[1] = m[1].max(s_ratio[1].abs());
         }
-        match self.prev {
-            None => self.t0 = t,
-            Some((tp, ep, vp)) => {
-                let dt = t - tp;
-                self.iae += 0.5 * dt * (ep + e);
-                self.ise += 0.5 * dt * (ep * ep + e * e);
-                self.itae += 0.5 * dt * (tp * ep + t * e);
-                self.tv_vm += (vm - vp).abs();
-                self.energy_vm += 0.5 * dt * (vp * vp + vm * vm);
-            }
+        if self.n == 0 {
+            self.t0 = t;
+        } else {
+            let (dt, ep, vp) = (t - self.tp, self.ep, self.vp);
+            self.iae += dt * (ep + e);
+            self.ise += dt * (ep * ep + e * e);
+            self.itae += dt * (self.tp * ep + t * e);
+            self.tv_vm += (vm - vp).abs();
+            self.energy_vm += dt * (vp * vp + vm * vm);
         }
-        self.prev = Some((t, e, vm));
-        self.t_last = t;
+        self.n += 1;
+        (self.tp, self.ep, self.vp) = (t, e, vm);
     }
 
     /// Records a barrier escape (an evaluation entering |s| ≥ ε) at time t.
@@ -213,21 +223,24 @@ impl MetricsAcc {
     }
 
     pub fn finish(&self) -> Metrics {
-        let duration = self.t_last - self.t0;
+        let duration = if self.n == 0 { 0.0 } else { self.tp - self.t0 };
         let per_s = |v: f64| if duration > 0.0 { v / duration } else { 0.0 };
+        let d = 180.0 / std::f64::consts::PI;
+        let ise = 0.5 * self.ise * d * d;
         Metrics {
             config: self.config,
-            max_abs_e1_deg: self.max_e1,
-            max_abs_e1_deg_after: self.max_e1_after,
-            rms_e1_deg: per_s(self.ise).sqrt(),
-            iae_e1: self.iae,
-            ise_e1: self.ise,
-            itae_e1: self.itae,
-            max_abs_alpha_deg: self.max_alpha,
-            max_abs_alpha_deg_after: self.max_alpha_after,
+            max_abs_e1_deg: self.max_e1 * d,
+            max_abs_e1_deg_after: (self.max_e1_after >= 0.0).then(|| self.max_e1_after * d),
+            rms_e1_deg: per_s(ise).sqrt(),
+            iae_e1: 0.5 * self.iae * d,
+            ise_e1: ise,
+            itae_e1: 0.5 * self.itae * d,
+            max_abs_alpha_deg: self.max_alpha * d,
+            max_abs_alpha_deg_after: (self.max_alpha_after >= 0.0)
+                .then(|| self.max_alpha_after * d),
             max_abs_vm: self.max_vm,
             vm_total_variation_per_s: per_s(self.tv_vm),
-            vm_energy: self.energy_vm,
+            vm_energy: 0.5 * self.energy_vm,
             max_abs_s1_ratio: self.max_s.map(|m| m[0]),
             max_abs_s2_ratio: self.max_s.map(|m| m[1]),
             barrier_escapes: self.escapes,
@@ -278,7 +291,7 @@ mod tests {
         };
         close(m.max_abs_e1_deg, a_deg, "max e1");
         close(
-            m.max_abs_e1_deg_after,
+            m.max_abs_e1_deg_after.unwrap(),
             a_deg,
             "max e1 after 0.5 s (the trough at 0.75 s)",
         );
@@ -289,7 +302,7 @@ mod tests {
         close(m.max_abs_alpha_deg, a_deg / 2.0, "max alpha");
         // After 0.9 s, |sin(2πt)| peaks at t = 0.9: sin(1.8π) = −0.5878.
         close(
-            m.max_abs_alpha_deg_after,
+            m.max_abs_alpha_deg_after.unwrap(),
             a_deg / 2.0 * (1.8 * PI).sin().abs(),
             "max alpha after 0.9 s",
         );
@@ -299,6 +312,21 @@ mod tests {
         close(m.max_abs_s1_ratio.unwrap(), 0.1, "s1 ratio");
         close(m.max_abs_s2_ratio.unwrap(), 0.2, "s2 ratio");
         assert_eq!((m.barrier_escapes, m.first_barrier_escape_s), (0, None));
+    }
+
+    /// A run that ends before a window starts reports that window's maximum as null, not 0.
+    #[test]
+    fn window_after_the_run_is_null() {
+        let mut acc = MetricsAcc::new(MetricsConfig::default(), false);
+        for k in 0..=100 {
+            acc.push(k as f64 * 1e-3, 0.01, 0.01, 0.0, [0.0; 2]);
+        }
+        let m = acc.finish();
+        assert_eq!(
+            (m.max_abs_e1_deg_after, m.max_abs_alpha_deg_after),
+            (None, None)
+        );
+        assert!(m.to_json().contains("\"max_abs_e1_deg_after_0p5s\": null"));
     }
 
     /// The maximum is taken at every tick, so a one-tick spike is caught, and escapes keep the

@@ -239,12 +239,13 @@ pub fn summary_table(rows: &[SummaryRow]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| scenario | plant | controller | max|e1| (deg) | max|e1| t≥{}s | rms e1 (deg) | max|α| (deg) | max|α| t≥{}s | max|Vm| (V) | max|s1|/ε1 | max|s2|/ε2 | escapes (first, s) | status |",
+        "| scenario | plant | controller | max abs e1 (deg) | max abs e1, t ≥ {} s | rms e1 (deg) | max abs α (deg) | max abs α, t ≥ {} s | max abs Vm (V) | max abs s1/ε1 | max abs s2/ε2 | escapes (first, s) | status |",
         rows.first().map_or(0.5, |r| r.metrics.config.e1_after),
         rows.first().map_or(1.0, |r| r.metrics.config.alpha_after)
     );
     s.push_str("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---|\n");
     let opt = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.3}"));
+    let opt4 = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.4}"));
     for r in rows {
         let m = &r.metrics;
         let esc = match m.first_barrier_escape_s {
@@ -253,15 +254,15 @@ pub fn summary_table(rows: &[SummaryRow]) -> String {
         };
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.3} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {:.4} | {} | {:.4} | {:.4} | {} | {:.3} | {} | {} | {} | {} |",
             r.scenario,
             r.plant,
             r.controller,
             m.max_abs_e1_deg,
-            m.max_abs_e1_deg_after,
+            opt4(m.max_abs_e1_deg_after),
             m.rms_e1_deg,
             m.max_abs_alpha_deg,
-            m.max_abs_alpha_deg_after,
+            opt4(m.max_abs_alpha_deg_after),
             m.max_abs_vm,
             opt(m.max_abs_s1_ratio),
             opt(m.max_abs_s2_ratio),

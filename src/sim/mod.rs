@@ -174,6 +174,10 @@ struct Books {
     was_escaped: bool,
     escaped_now: bool,
     first_escape: Option<EscapeInfo>,
+    /// Ticks until the next recorded sample (a countdown instead of a division per tick).
+    until_record: u64,
+    /// Band reciprocals 1/ε1, 1/ε2 (zero without bands).
+    inv_bands: [f64; 2],
 }
 
 impl Books {
@@ -186,6 +190,8 @@ impl Books {
             was_escaped: false,
             escaped_now: false,
             first_escape: None,
+            until_record: 0,
+            inv_bands: bands.map_or([0.0; 2], |b| [1.0 / b[0], 1.0 / b[1]]),
         }
     }
 
@@ -228,14 +234,14 @@ impl Books {
 
     #[inline]
     fn tick(&mut self, k: u64, cfg: &SimConfig, t: f64, xd: f64, x: &State, vm: f64, ev: &Eval) {
-        let ratio = match self.bands {
-            Some(b) => [ev.s[0] / b[0], ev.s[1] / b[1]],
-            None => [0.0; 2],
-        };
+        let ratio = [ev.s[0] * self.inv_bands[0], ev.s[1] * self.inv_bands[1]];
         self.acc.push(t, x[0] - xd, x[0] - x[2], vm, ratio);
-        if k % cfg.record_every.max(1) == 0 || k == cfg.ticks {
+        // Recorded at k = 0, record_every, 2·record_every, … and at the last tick.
+        if self.until_record == 0 || k == cfg.ticks {
             self.traj.push(t, xd, x, vm, ev.s);
+            self.until_record = cfg.record_every.max(1);
         }
+        self.until_record -= 1;
     }
 
     fn finish(self, stopped: Option<Error>) -> RunOutput {
