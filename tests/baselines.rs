@@ -57,7 +57,7 @@ fn paper_sine() -> Scenario {
 /// returns (y, α) at the end in degrees, or why the run failed.
 fn regulate(c: &ControllerSpec, x0_deg: [f64; 4], t: f64) -> Result<(f64, f64), String> {
     let sc = paper_sine()
-        .variant(|s| {
+        .modified(|s| {
             s.controller = c.clone();
             s.reference = ReferenceSpec::Sine {
                 amplitude_deg: 0.0,
@@ -134,7 +134,7 @@ fn every_controller_tracks_the_paper_sine_with_a_bounded_error() {
     let bounds = [0.04, 0.2, 0.25, 6.0, 1e-3, 0.01, 0.003];
     for (c, bound) in all_controllers().into_iter().zip(bounds) {
         let sc = base
-            .variant(|s| {
+            .modified(|s| {
                 s.controller = c.clone();
                 s.timing.duration_s = 3.0;
             })
@@ -167,7 +167,7 @@ fn pid_anti_windup_limits_overshoot_under_saturation() {
     let base = paper_sine();
     let run = |anti_windup: bool| {
         let sc = base
-            .variant(|s| {
+            .modified(|s| {
                 s.controller = ControllerSpec::Pid(PidSpec {
                     gains: PidGains {
                         anti_windup,
@@ -246,7 +246,7 @@ fn every_scenario_file_resolves_and_runs_briefly() {
     }
     for f in &files {
         let sc = Scenario::from_file(f).unwrap();
-        let sc = sc.variant(|s| s.timing.duration_s = 0.05).unwrap();
+        let sc = sc.modified(|s| s.timing.duration_s = 0.05).unwrap();
         let out = sc.run(&mut |_| {}).unwrap();
         assert!(
             out.stopped.is_none() || f.to_string_lossy().contains("_raw"),

@@ -98,7 +98,7 @@ fn plant_both_writes_one_folder_per_plant_and_one_row_each() {
 }
 
 /// `flexarm validate` with a two-step open-loop sweep writes its report, CSV and plot, and
-/// observes first order (10 ± 3 per decade here is 2 ± 0.6 per halving: 0.72–1.26).
+/// observes first order (10 ± 3 per decade, i.e. an order of log10(7)..log10(13) = 0.845–1.114).
 #[test]
 fn validate_writes_report_csv_and_plot() {
     let dir = scratch("validate");
@@ -123,7 +123,7 @@ fn validate_writes_report_csv_and_plot() {
     assert_eq!(csv.lines().count(), 5, "header + 2 cases × 2 steps: {csv}");
     for line in csv.lines().skip(1).filter(|l| l.contains(",0.0005,")) {
         let order: f64 = line.split(',').nth(10).unwrap().parse().unwrap();
-        assert!((0.72..=1.26).contains(&order), "order {order} in {line}");
+        assert!((0.845..=1.114).contains(&order), "order {order} in {line}");
     }
     assert!(
         std::fs::metadata(dir.join("validate/convergence.png"))

@@ -37,11 +37,31 @@ fn every_shipped_scenario_runs() {
             f.display(),
             m.duration
         );
+        // Every metric is a finite number; only the documented optional ones may be null
+        // (NaN would also come out as null, so null is checked against that list).
+        let may_be_null = [
+            "max_abs_e1_deg_after_",
+            "max_abs_alpha_deg_after_",
+            "max_abs_s1_ratio",
+            "max_abs_s2_ratio",
+            "first_barrier_escape_s",
+        ];
         for (k, v) in m.entries() {
-            if let Some(x) = v.as_f64() {
-                assert!(x.is_finite(), "{}: {k} = {x}", f.display());
+            match v.as_f64() {
+                Some(x) => assert!(x.is_finite(), "{}: {k} = {x}", f.display()),
+                None => assert!(
+                    v.is_null() && may_be_null.iter().any(|p| k.starts_with(p)),
+                    "{}: {k} = {v}",
+                    f.display()
+                ),
             }
         }
+        assert!(
+            m.max_abs_e1_deg.is_finite()
+                && m.rms_e1_deg.is_finite()
+                && m.max_abs_vm.is_finite()
+                && m.vm_energy.is_finite()
+        );
     }
 }
 

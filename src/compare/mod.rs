@@ -205,7 +205,7 @@ impl CompareSet {
             // Build once on the first scenario, to validate it and learn its name.
             let field = format!("controllers[{i}]");
             let sc = scenarios[0]
-                .variant(|s| s.controller = c.clone())
+                .modified(|s| s.controller = c.clone())
                 .map_err(|e| Error::scenario(&source, &field, e.to_string()))?;
             let name = sc
                 .controller()
@@ -269,7 +269,7 @@ pub fn plan(set: &CompareSet, opts: &CompareOptions) -> Result<Vec<PlannedRun>> 
     for sc in &set.scenarios {
         for &plant in &opts.plants {
             for (ci, c) in set.controllers.iter().enumerate() {
-                let run = sc.variant(|s| {
+                let run = sc.modified(|s| {
                     s.controller = c.spec.clone();
                     s.set_plant(plant);
                     s.name = format!("{}-{}", sc.spec.name, c.label);

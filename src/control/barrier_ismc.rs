@@ -88,8 +88,11 @@ pub enum SmdStart {
 /// Barrier escape: the law above holds for |s| < ε. At |s| ≥ ε (which the continuous law
 /// forbids but a discrete integration can reach) the evaluation is flagged `escaped` and s is
 /// replaced by sign(s)·κ·ε, κ = `barrier_clamp` (default 0.999), so the output stays finite
-/// (1/(1 − κ) = 1000 times the unit barrier gain) and pushes back with the right sign. The
-/// simulator counts escapes and stops the run if the scenario asks it to.
+/// (1/(1 − κ) = 1000 times the unit barrier gain) and pushes back with the right sign. This
+/// keeps a run finite and reportable, not on track: with the paper's gains the clamped push
+/// (999·λ2 = 9.99 rad/s², about 0.14 V) is far too weak to bring s2 back, and the raw-reference
+/// scenarios diverge after their escape. The simulator counts escapes and stops the run if the
+/// scenario asks it to.
 ///
 /// Stiffness: the SMD linearised about so = 0 has the eigenvalue −ko·γo = −1e5 s⁻¹ (paper
 /// gains), so explicit RK4 (stability limit h·|λ| ≤ 2.785) needs h ≤ 2.78e-5 s; see

@@ -106,7 +106,10 @@ pub fn run_dir(out: &Path, scenario: &Scenario, plant_suffix: Option<&str>) -> P
     }
 }
 
-/// Writes every output of one run into `dir`; returns the files written.
+/// Writes every output of one run into `dir`; returns the files written. The folder is
+/// written whole: into a temporary sibling folder first, which then replaces `dir`, so `dir`
+/// never mixes files of two runs (e.g. new CSV next to old plots) and an interrupted run leaves
+/// the previous results intact.
 pub fn write_run(
     dir: &Path,
     scenario: &Scenario,
@@ -114,27 +117,56 @@ pub fn write_run(
     out: &RunOutput,
     plots: bool,
 ) -> Result<Vec<PathBuf>> {
-    let mut files = Vec::new();
-    let mut put = |name: &str, text: String| -> Result<()> {
-        let p = dir.join(name);
-        write_atomic(&p, text.as_bytes())?;
-        files.push(p);
-        Ok(())
+    let name = dir
+        .file_name()
+        .ok_or_else(|| Error::Usage(format!("{}: not a folder path", dir.display())))?;
+    let parent = dir
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let tmp = parent.join(format!(
+        ".{}.tmp{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let written = (|| -> Result<Vec<String>> {
+        let mut names = Vec::new();
+        let mut put = |file: &str, text: String| -> Result<()> {
+            write_atomic(&tmp.join(file), text.as_bytes())?;
+            names.push(file.to_string());
+            Ok(())
+        };
+        put("scenario.toml", scenario.resolved_toml())?;
+        put(
+            "trajectory.csv",
+            trajectory_csv(&out.trajectory, out.bands.is_some()),
+        )?;
+        put("metrics.json", metrics_json(scenario, plant, out))?;
+        if plots && !out.trajectory.is_empty() {
+            for f in write_run_plots(&tmp, &format!("{} ({plant})", scenario.spec.name), out)? {
+                names.push(
+                    f.file_name()
+                        .unwrap_or_default()
+                        .to_string_lossy()
+                        .into_owned(),
+                );
+            }
+        }
+        Ok(names)
+    })();
+    let names = match written {
+        Ok(n) => n,
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&tmp);
+            return Err(e);
+        }
     };
-    put("scenario.toml", scenario.resolved_toml())?;
-    put(
-        "trajectory.csv",
-        trajectory_csv(&out.trajectory, out.bands.is_some()),
-    )?;
-    put("metrics.json", metrics_json(scenario, plant, out))?;
-    if plots && !out.trajectory.is_empty() {
-        files.extend(write_run_plots(
-            dir,
-            &format!("{} ({plant})", scenario.spec.name),
-            out,
-        )?);
+    if dir.exists() {
+        std::fs::remove_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     }
-    Ok(files)
+    std::fs::rename(&tmp, dir).map_err(|e| Error::io(dir, e))?;
+    Ok(names.into_iter().map(|n| dir.join(n)).collect())
 }
 
 fn deg(v: &[f64]) -> Vec<f64> {

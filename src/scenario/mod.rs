@@ -237,7 +237,8 @@ pub struct OpenLoopSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BarrierIsmcSpec {
-    /// `zero` (default, as the paper writes it) or `consistent` (η(0) = u(0), vo(0) = u̇(0)).
+    /// `zero` (default, as the paper writes it) or `consistent` (the SMD at its equilibrium:
+    /// vo(0) = u̇(0), η(0) = u(0) − tan(u̇(0)/ko)/γo, so η̇(0) = vo(0)).
     pub smd_start: SmdStart,
     /// κ: past the band, s is clamped to κ·ε (default 0.999; see `BarrierIsmc`).
     pub barrier_clamp: f64,
@@ -417,7 +418,10 @@ impl Scenario {
                     .count()
                     + 1
             });
-            let field = line.map_or("file".to_string(), |l| format!("line {l}"));
+            let field = line.map_or("file".to_string(), |l| match toml_key_at(text, l) {
+                Some(key) => format!("{key} (line {l})"),
+                None => format!("line {l}"),
+            });
             Error::scenario(source, &field, e.message().trim().to_string())
         })?;
         if spec.name.is_empty() {
@@ -440,11 +444,6 @@ impl Scenario {
             }
         }
         Ok(sc)
-    }
-
-    /// The comparison's name for [`Scenario::modified`].
-    pub fn variant(&self, edit: impl FnOnce(&mut ScenarioSpec)) -> Result<Scenario> {
-        self.modified(edit)
     }
 
     /// Validates a spec and builds the runtime objects.
@@ -499,7 +498,13 @@ impl Scenario {
                     format!("'{}' not found (looked at {}); give a path relative to the scenario file, or \"builtin\"", spec.plant.urdf, p.display()),
                 ));
             }
-            ArmDescription::from_file(&p)?
+            let arm = ArmDescription::from_file(&p)?;
+            // The resolved scenario is saved next to the results: an absolute path keeps it
+            // runnable from there.
+            if let Ok(abs) = p.canonicalize() {
+                spec.plant.urdf = abs.display().to_string();
+            }
+            arm
         };
         positive(
             "plant.stiffness_scale",
@@ -562,6 +567,14 @@ impl Scenario {
                 finite("reference.amplitude_deg", amplitude_deg)?;
                 positive("reference.period_s", period_s, "s")?;
                 positive("reference.omega_f", omega_f, "rad/s")?;
+                // Each sample sums the switches of the last 60 filter time constants; keep
+                // that under 1000 terms (P/2 ≥ 0.06/ωf), or a run would crawl.
+                if omega_f * period_s / 2.0 < 0.06 {
+                    return Err(bad(
+                        "reference.period_s",
+                        format!("{period_s} s with omega_f = {omega_f} rad/s: the half period must be at least 0.06/omega_f = {:.3e} s (each sample sums the switches of the last 60 filter time constants); use a longer period or a larger omega_f", 0.06 / omega_f),
+                    ));
+                }
                 Reference::PrefilteredSquare {
                     amplitude: amplitude_deg.to_radians(),
                     period: period_s,
@@ -598,6 +611,17 @@ impl Scenario {
                     ),
                 )
             })?;
+        // The recorder keeps ten f64 columns in memory: cap them at 1e7 rows (0.8 GB).
+        let rows = ticks / record_every + 2;
+        if rows > 10_000_000 {
+            return Err(bad(
+                "output.record_every_s",
+                format!(
+                    "{} s over {} s would record {rows} samples (limit 1e7); record less often",
+                    spec.output.record_every_s, t.duration_s
+                ),
+            ));
+        }
         if spec.plant.kind == PlantKind::Rapier {
             spec.plant
                 .rapier
@@ -882,6 +906,26 @@ impl Scenario {
             }
         })
     }
+}
+
+/// The dotted key (`table.key`) written on 1-based line `line` of a TOML text, found from the
+/// line's `key =` and the nearest table header above it; `None` if the line holds no key.
+fn toml_key_at(text: &str, line: usize) -> Option<String> {
+    let lines: Vec<&str> = text.lines().collect();
+    let here = lines.get(line.checked_sub(1)?)?.trim();
+    let key = here.split_once('=')?.0.trim().trim_matches('"');
+    if key.is_empty() || key.starts_with('[') || key.starts_with('#') {
+        return None;
+    }
+    let table = lines[..line - 1]
+        .iter()
+        .rev()
+        .map(|l| l.trim())
+        .find(|l| l.starts_with('['));
+    Some(match table {
+        Some(h) => format!("{}.{key}", h.trim_matches(|c| c == '[' || c == ']').trim()),
+        None => key.to_string(),
+    })
 }
 
 /// n = a/b if a is a whole multiple of b (to 1e-9 relative), else None.
