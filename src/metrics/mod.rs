@@ -149,7 +149,8 @@ pub struct MetricsAcc {
     max_vm: f64,
     tv_vm: f64,
     energy_vm: f64,
-    max_s: Option<[f64; 2]>,
+    max_s: [f64; 2],
+    with_surfaces: bool,
     escapes: u64,
     first_escape: Option<f64>,
 }
@@ -174,7 +175,8 @@ impl MetricsAcc {
             max_vm: 0.0,
             tv_vm: 0.0,
             energy_vm: 0.0,
-            max_s: with_surfaces.then_some([0.0; 2]),
+            max_s: [0.0; 2],
+            with_surfaces,
             escapes: 0,
             first_escape: None,
         }
@@ -195,10 +197,10 @@ impl MetricsAcc {
             self.max_alpha_after = self.max_alpha_after.max(a);
         }
         self.max_vm = self.max_vm.max(vm.abs());
-        if let Some(m) = self.max_s.as_mut() {
-            m[0] = m[0].max(s_ratio[0].abs());
-            m[1] = m[1].max(s_ratio[1].abs());
-        }
+        // Ratios are 0 for controllers without surfaces; whether they are reported is decided
+        // in `finish`, so no branch here.
+        self.max_s[0] = self.max_s[0].max(s_ratio[0].abs());
+        self.max_s[1] = self.max_s[1].max(s_ratio[1].abs());
         if self.n == 0 {
             self.t0 = t;
         } else {
@@ -241,8 +243,8 @@ impl MetricsAcc {
             max_abs_vm: self.max_vm,
             vm_total_variation_per_s: per_s(self.tv_vm),
             vm_energy: 0.5 * self.energy_vm,
-            max_abs_s1_ratio: self.max_s.map(|m| m[0]),
-            max_abs_s2_ratio: self.max_s.map(|m| m[1]),
+            max_abs_s1_ratio: self.with_surfaces.then_some(self.max_s[0]),
+            max_abs_s2_ratio: self.with_surfaces.then_some(self.max_s[1]),
             barrier_escapes: self.escapes,
             first_barrier_escape_s: self.first_escape,
             duration,

@@ -286,7 +286,9 @@ pub fn run_sampled(
         let r = reference.sample(t);
         let ev = controller.eval(t, &x, &r, &z);
         let vm = saturate(ev.vm, cfg.saturation);
-        if !(finite_state(&x) && vm.is_finite() && z.iter().all(|v| v.is_finite())) {
+        // One sum carries any NaN or ∞ (a sum of finite values overflows only past 1e308,
+        // where the run is garbage anyway): one test per tick instead of eleven.
+        if !(x.sum() + vm + z.sum()).is_finite() {
             let what = if finite_state(&x) {
                 "control voltage or controller state"
             } else {
@@ -362,7 +364,7 @@ pub fn run_continuous(
         let r = reference.sample(t);
         let ev = controller.eval(t, &x, &r, &z);
         let vm = saturate(ev.vm, cfg.saturation);
-        if !(w.iter().all(|v| v.is_finite()) && vm.is_finite()) {
+        if !(w.sum() + vm).is_finite() {
             let what = if finite_state(&x) {
                 "control voltage or controller state"
             } else {
