@@ -232,6 +232,37 @@ impl Books {
         stop
     }
 
+    /// The tick's bookkeeping shared by both loops: the stop error if the tick's values are not
+    /// all finite (`finite`), else the escape check and the recording.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn begin_tick(
+        &mut self,
+        k: u64,
+        cfg: &SimConfig,
+        t: f64,
+        xd: f64,
+        x: &State,
+        vm: f64,
+        ev: &Eval,
+        finite: bool,
+    ) -> Option<Error> {
+        if !finite {
+            let what = if finite_state(x) {
+                "control voltage or controller state"
+            } else {
+                "plant state"
+            };
+            return Some(Error::NonFinite {
+                t,
+                what: what.into(),
+            });
+        }
+        self.check(t, ev);
+        self.tick(k, cfg, t, xd, x, vm, ev);
+        None
+    }
+
     #[inline]
     fn tick(&mut self, k: u64, cfg: &SimConfig, t: f64, xd: f64, x: &State, vm: f64, ev: &Eval) {
         let ratio = [ev.s[0] * self.inv_bands[0], ev.s[1] * self.inv_bands[1]];
@@ -287,20 +318,19 @@ pub fn run_sampled(
         let ev = controller.eval(t, &x, &r, &z);
         let vm = saturate(ev.vm, cfg.saturation);
         // One sum carries any NaN or ∞ (a sum of finite values overflows only past 1e308,
-        // where the run is garbage anyway): one test per tick instead of eleven.
-        if !(x.sum() + vm + z.sum()).is_finite() {
-            let what = if finite_state(&x) {
-                "control voltage or controller state"
-            } else {
-                "plant state"
-            };
-            return books.finish(Some(Error::NonFinite {
-                t,
-                what: what.into(),
-            }));
+        // where the run is garbage anyway): one test per tick instead of one per value.
+        if let Some(e) = books.begin_tick(
+            k,
+            cfg,
+            t,
+            r.xd,
+            &x,
+            vm,
+            &ev,
+            (x.sum() + vm + z.sum()).is_finite(),
+        ) {
+            return books.finish(Some(e));
         }
-        books.check(t, &ev);
-        books.tick(k, cfg, t, r.xd, &x, vm, &ev);
         if k == cfg.ticks {
             break;
         }
@@ -364,19 +394,12 @@ pub fn run_continuous(
         let r = reference.sample(t);
         let ev = controller.eval(t, &x, &r, &z);
         let vm = saturate(ev.vm, cfg.saturation);
-        if !(w.sum() + vm).is_finite() {
-            let what = if finite_state(&x) {
-                "control voltage or controller state"
-            } else {
-                "plant state"
-            };
-            return books.finish(Some(Error::NonFinite {
-                t,
-                what: what.into(),
-            }));
+        // One sum carries any NaN or ∞ (a sum of finite values overflows only past 1e308,
+        // where the run is garbage anyway): one test per tick instead of one per value.
+        if let Some(e) = books.begin_tick(k, cfg, t, r.xd, &x, vm, &ev, (w.sum() + vm).is_finite())
+        {
+            return books.finish(Some(e));
         }
-        books.check(t, &ev);
-        books.tick(k, cfg, t, r.xd, &x, vm, &ev);
         if k == cfg.ticks {
             break;
         }
