@@ -279,10 +279,11 @@ fn check_options(o: &ValidateOptions) -> Result<()> {
             )));
         }
     }
-    if !(o.closed_loop_duration.is_finite() && o.closed_loop_duration > 0.0) {
+    let d = o.closed_loop_duration;
+    let n = (d / 1e-5).round();
+    if !(d.is_finite() && d > 0.0 && n >= 1.0 && ((n * 1e-5 - d) / d).abs() < 1e-9) {
         return Err(Error::Usage(format!(
-            "--closed-duration {}: must be > 0 (s)",
-            o.closed_loop_duration
+            "--closed-duration {d}: must be > 0 (s) and a whole multiple of the 1e-5 s control period"
         )));
     }
     Ok(())

@@ -269,14 +269,24 @@ pub fn plan(set: &CompareSet, opts: &CompareOptions) -> Result<Vec<PlannedRun>> 
     for sc in &set.scenarios {
         for &plant in &opts.plants {
             for (ci, c) in set.controllers.iter().enumerate() {
-                let run = sc.modified(|s| {
-                    s.controller = c.spec.clone();
-                    s.set_plant(plant);
-                    s.name = format!("{}-{}", sc.spec.name, c.label);
-                    if let Some(d) = opts.duration {
-                        s.timing.duration_s = d;
-                    }
-                })?;
+                let run = sc
+                    .modified(|s| {
+                        s.controller = c.spec.clone();
+                        s.set_plant(plant);
+                        s.name = format!("{}-{}", sc.spec.name, c.label);
+                        if let Some(d) = opts.duration {
+                            s.timing.duration_s = d;
+                        }
+                    })
+                    .map_err(|e| match (opts.duration, &e) {
+                        // A bad --duration shows up as the scenario's timing.duration_s: name the flag.
+                        (Some(d), Error::Scenario { field, message, .. })
+                            if field == "timing.duration_s" =>
+                        {
+                            Error::Usage(format!("--duration {d}: {message}"))
+                        }
+                        _ => e,
+                    })?;
                 out.push(PlannedRun {
                     scenario: sc.spec.name.clone(),
                     plant: run.plant_name(),
