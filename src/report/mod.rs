@@ -54,24 +54,51 @@ pub fn with_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Resu
 
 /// `trajectory.csv`: header `t,xd,y,alpha,theta,y_dot,theta_dot,vm,s1,s2`, SI units (s, rad,
 /// rad/s, V; s1 and s2 in rad/s). s1 and s2 are empty for controllers without sliding
-/// variables. Numbers use Rust's shortest round-trip formatting, so the file is exact and
-/// byte-identical between identical runs.
+/// variables. Numbers use Rust's shortest round-trip formatting (see [`push_number`]), so the
+/// file is exact and byte-identical between identical runs.
 pub fn trajectory_csv(t: &Trajectory, with_surfaces: bool) -> String {
     let mut out = String::with_capacity(t.len() * 160 + 64);
     out.push_str("t,xd,y,alpha,theta,y_dot,theta_dot,vm,s1,s2\n");
     for i in 0..t.len() {
-        let _ = write!(
-            out,
-            "{},{},{},{},{},{},{},{}",
-            t.t[i], t.xd[i], t.y[i], t.alpha[i], t.theta[i], t.y_dot[i], t.theta_dot[i], t.vm[i]
-        );
-        if with_surfaces {
-            let _ = writeln!(out, ",{},{}", t.s1[i], t.s2[i]);
-        } else {
-            out.push_str(",,\n");
+        let row = [
+            t.t[i],
+            t.xd[i],
+            t.y[i],
+            t.alpha[i],
+            t.theta[i],
+            t.y_dot[i],
+            t.theta_dot[i],
+            t.vm[i],
+        ];
+        for (j, v) in row.iter().enumerate() {
+            if j > 0 {
+                out.push(',');
+            }
+            push_number(&mut out, *v);
         }
+        if with_surfaces {
+            out.push(',');
+            push_number(&mut out, t.s1[i]);
+            out.push(',');
+            push_number(&mut out, t.s2[i]);
+        } else {
+            out.push_str(",,");
+        }
+        out.push('\n');
     }
     out
+}
+
+/// Shortest round-trip decimal: plain (`0.61`) for 1e-4 ≤ |v| < 1e15 and 0, scientific
+/// (`4.8e-17`) otherwise, where the plain form would spell out many zeros. Both forms parse back
+/// to the same f64.
+fn push_number(out: &mut String, v: f64) {
+    let a = v.abs();
+    if v == 0.0 || (1e-4..1e15).contains(&a) {
+        let _ = write!(out, "{v}");
+    } else {
+        let _ = write!(out, "{v:e}");
+    }
 }
 
 /// `metrics.json`: the metrics plus the run's identity and how it ended.
@@ -303,4 +330,31 @@ pub fn summary_table(rows: &[SummaryRow]) -> String {
         );
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every number written parses back to the same f64, in either notation.
+    #[test]
+    fn csv_numbers_round_trip() {
+        for v in [
+            0.0,
+            -0.0,
+            0.61,
+            -1e-5,
+            4.8e-17,
+            1e-4,
+            123456.789,
+            1e15,
+            -3.3e200,
+            f64::MIN_POSITIVE,
+        ] {
+            let mut s = String::new();
+            push_number(&mut s, v);
+            assert_eq!(s.parse::<f64>().unwrap(), v, "{s}");
+            assert!(s.len() <= 24, "{s} is long");
+        }
+    }
 }
