@@ -186,21 +186,35 @@ impl MetricsAcc {
     /// the sliding variables' ratios |s_i|/ε_i.
     #[inline]
     pub fn push(&mut self, t: f64, e1: f64, alpha: f64, vm: f64, s_ratio: [f64; 2]) {
+        // Plain comparisons, not f64::max: the loop has already stopped on any NaN, and these
+        // compile to one compare-and-move each.
         let e = e1.abs();
         let a = alpha.abs();
-        self.max_e1 = self.max_e1.max(e);
-        if t >= self.config.e1_after {
-            self.max_e1_after = self.max_e1_after.max(e);
+        let v = vm.abs();
+        if e > self.max_e1 {
+            self.max_e1 = e;
         }
-        self.max_alpha = self.max_alpha.max(a);
-        if t >= self.config.alpha_after {
-            self.max_alpha_after = self.max_alpha_after.max(a);
+        if t >= self.config.e1_after && e > self.max_e1_after {
+            self.max_e1_after = e;
         }
-        self.max_vm = self.max_vm.max(vm.abs());
+        if a > self.max_alpha {
+            self.max_alpha = a;
+        }
+        if t >= self.config.alpha_after && a > self.max_alpha_after {
+            self.max_alpha_after = a;
+        }
+        if v > self.max_vm {
+            self.max_vm = v;
+        }
         // Ratios are 0 for controllers without surfaces; whether they are reported is decided
-        // in `finish`, so no branch here.
-        self.max_s[0] = self.max_s[0].max(s_ratio[0].abs());
-        self.max_s[1] = self.max_s[1].max(s_ratio[1].abs());
+        // in `finish`, so no branch on that here.
+        let (r0, r1) = (s_ratio[0].abs(), s_ratio[1].abs());
+        if r0 > self.max_s[0] {
+            self.max_s[0] = r0;
+        }
+        if r1 > self.max_s[1] {
+            self.max_s[1] = r1;
+        }
         if self.n == 0 {
             self.t0 = t;
         } else {
