@@ -103,16 +103,12 @@ impl ClassicalIsmcGains {
 
     /// The first gain that is not a finite number > 0, as (name, value).
     pub fn first_invalid(&self) -> Option<(&'static str, f64)> {
-        self.surfaces().first_invalid().or_else(|| {
-            [
-                ("k1", self.k1),
-                ("k2", self.k2),
-                ("phi1", self.phi1),
-                ("phi2", self.phi2),
-            ]
-            .into_iter()
-            .find(|(_, v)| !(v.is_finite() && *v > 0.0))
-        })
+        self.surfaces().first_invalid_with(&[
+            ("k1", self.k1),
+            ("k2", self.k2),
+            ("phi1", self.phi1),
+            ("phi2", self.phi2),
+        ])
     }
 }
 

@@ -56,6 +56,11 @@ impl Default for SurfaceGains {
 impl SurfaceGains {
     /// Every gain must be a finite number > 0; returns the first offending (name, value).
     pub fn first_invalid(&self) -> Option<(&'static str, f64)> {
+        self.first_invalid_with(&[])
+    }
+
+    /// As [`SurfaceGains::first_invalid`], then over a controller's own switching gains.
+    pub fn first_invalid_with(&self, extra: &[(&'static str, f64)]) -> Option<(&'static str, f64)> {
         [
             ("c1", self.c1),
             ("c2", self.c2),
@@ -65,7 +70,9 @@ impl SurfaceGains {
             ("gamma_o", self.gamma_o),
             ("tau_o", self.tau_o),
         ]
-        .into_iter()
+        .iter()
+        .chain(extra)
+        .copied()
         .find(|(_, v)| !(v.is_finite() && *v > 0.0))
     }
 

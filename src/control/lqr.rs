@@ -220,6 +220,22 @@ mod tests {
     use super::*;
     use crate::model::ArmParams;
 
+    /// The default weights and two others: velocity and hub weights, and a tip weight alone
+    /// with expensive control.
+    fn test_weights() -> [LqrWeights; 3] {
+        [
+            LqrWeights::default(),
+            LqrWeights {
+                q: [500.0, 1.0, 20.0, 0.1],
+                r: 0.3,
+            },
+            LqrWeights {
+                q: [1.0, 0.0, 0.0, 0.0],
+                r: 10.0,
+            },
+        ]
+    }
+
     fn design(w: LqrWeights) -> (Matrix4<f64>, Vector4<f64>, CareSolution) {
         let n = ArmParams::paper().coefficients();
         let (a, b) = linear::nominal_ab(&n);
@@ -234,17 +250,7 @@ mod tests {
     /// gives O(1)).
     #[test]
     fn riccati_residual_is_round_off() {
-        for w in [
-            LqrWeights::default(),
-            LqrWeights {
-                q: [500.0, 1.0, 20.0, 0.1],
-                r: 0.3,
-            },
-            LqrWeights {
-                q: [1.0, 0.0, 0.0, 0.0],
-                r: 10.0,
-            },
-        ] {
+        for w in test_weights() {
             let (a, b, s) = design(w);
             let q = Matrix4::from_diagonal(&Vector4::from_column_slice(&w.q));
             let (res, rel) = care_residual(&a, &b, &q, w.r, &s.p);
@@ -270,17 +276,7 @@ mod tests {
     /// Re λ < −0.1 s⁻¹, far from round-off), for the default and other weights.
     #[test]
     fn lqr_closed_loop_is_hurwitz() {
-        for w in [
-            LqrWeights::default(),
-            LqrWeights {
-                q: [500.0, 1.0, 20.0, 0.1],
-                r: 0.3,
-            },
-            LqrWeights {
-                q: [1.0, 0.0, 0.0, 0.0],
-                r: 10.0,
-            },
-        ] {
+        for w in test_weights() {
             let (a, b, s) = design(w);
             let eig = linear::eigenvalues(&(a - b * s.k));
             assert!(

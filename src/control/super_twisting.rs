@@ -91,16 +91,12 @@ impl SuperTwistingGains {
 
     /// The first gain that is not a finite number > 0, as (name, value).
     pub fn first_invalid(&self) -> Option<(&'static str, f64)> {
-        self.surfaces().first_invalid().or_else(|| {
-            [
-                ("a1", self.a1),
-                ("b1", self.b1),
-                ("a2", self.a2),
-                ("b2", self.b2),
-            ]
-            .into_iter()
-            .find(|(_, v)| !(v.is_finite() && *v > 0.0))
-        })
+        self.surfaces().first_invalid_with(&[
+            ("a1", self.a1),
+            ("b1", self.b1),
+            ("a2", self.a2),
+            ("b2", self.b2),
+        ])
     }
 }
 
