@@ -41,7 +41,13 @@ pub enum Reference {
 
 /// C4 onset window S(x) = 126x⁵ − 420x⁶ + 540x⁷ − 315x⁸ + 70x⁹ on [0, 1), 1 after, 0 before:
 /// S(0) = 0, S(1) = 1 and its first four derivatives vanish at both ends (DESIGN §3).
-/// Returns S and its first four derivatives with respect to x.
+/// Returns S and its first four derivatives with respect to x (dimensionless).
+///
+/// The derivatives are evaluated in factored form, with q = x(1 − x) and d = 1 − 2x = q′:
+/// S′ = 630 q⁴, S″ = 2520 q³ d, S‴ = 2520 q² (3 − 14q) (using d² = 1 − 4q),
+/// S⁗ = 15120 q d (1 − 7q). This is a handful of independent products (it runs at every
+/// reference sample during the onset) and is more accurate near x = 1 than the expanded
+/// polynomials, whose terms cancel there (1 − x is exact for x ≥ ½).
 pub fn onset_window(x: f64) -> [f64; 5] {
     if x <= 0.0 {
         return [0.0; 5];
@@ -49,18 +55,20 @@ pub fn onset_window(x: f64) -> [f64; 5] {
     if x >= 1.0 {
         return [1.0, 0.0, 0.0, 0.0, 0.0];
     }
-    let c = [126.0, -420.0, 540.0, -315.0, 70.0]; // coefficients of x⁵..x⁹
-    let mut s = [0.0; 5];
-    for (i, ci) in c.iter().enumerate() {
-        let n = (i + 5) as i32;
-        let nf = n as f64;
-        s[0] += ci * x.powi(n);
-        s[1] += ci * nf * x.powi(n - 1);
-        s[2] += ci * nf * (nf - 1.0) * x.powi(n - 2);
-        s[3] += ci * nf * (nf - 1.0) * (nf - 2.0) * x.powi(n - 3);
-        s[4] += ci * nf * (nf - 1.0) * (nf - 2.0) * (nf - 3.0) * x.powi(n - 4);
-    }
-    s
+    let q = x * (1.0 - x);
+    let d = 1.0 - 2.0 * x;
+    let q2 = q * q;
+    let x2 = x * x;
+    let x5 = x2 * x2 * x;
+    // S = x⁵ (126 − 420x + 540x² − 315x³ + 70x⁴), the quartic split in two for parallelism.
+    let p = (126.0 - 420.0 * x) + x2 * ((540.0 - 315.0 * x) + 70.0 * x2);
+    [
+        x5 * p,
+        630.0 * q2 * q2,
+        2520.0 * q2 * q * d,
+        2520.0 * q2 * (3.0 - 14.0 * q),
+        15120.0 * q * d * (1.0 - 7.0 * q),
+    ]
 }
 
 /// Step response of ωf⁴/(s + ωf)⁴ and its first four derivatives at τ ≥ 0 after the step:
@@ -87,6 +95,146 @@ fn prefilter_step(omega: f64, tau: f64) -> [f64; 5] {
 /// (e^{−60}·60³/6 ≈ 4e-22), so older switches are summed as plain levels.
 const PREFILTER_SETTLED: f64 = 60.0;
 
+/// The windowed sine S(t/Tr)·A sin θ and its first four time derivatives at time `t` (s),
+/// given sn = sin θ, cs = cos θ with θ = ω t + φ (ω in rad/s, A in rad, onset Tr in s; no
+/// window if Tr ≤ 0 or t ≥ Tr). g⁽ⁿ⁾ = A ωⁿ sin(θ + nπ/2), and (S g)⁽ⁿ⁾ by the Leibniz rule.
+#[inline]
+fn sine_sample(amplitude: f64, w: f64, onset: f64, t: f64, sn: f64, cs: f64) -> RefSample {
+    let w2 = w * w;
+    let g = [
+        amplitude * sn,
+        amplitude * w * cs,
+        -amplitude * w2 * sn,
+        -amplitude * w2 * w * cs,
+        amplitude * w2 * w2 * sn,
+    ];
+    if onset <= 0.0 || t >= onset {
+        return RefSample {
+            xd: g[0],
+            xd_dot: g[1],
+            xd_ddot: g[2],
+            xd_dddot: g[3],
+            xd_ddddot: g[4],
+        };
+    }
+    // d^n/dt^n S(t/onset) = S^(n)(x) / onsetⁿ: one division, then products.
+    let iv = 1.0 / onset;
+    let iv2 = iv * iv;
+    let s = onset_window(t * iv);
+    let s = [
+        s[0],
+        s[1] * iv,
+        s[2] * iv2,
+        s[3] * iv2 * iv,
+        s[4] * iv2 * iv2,
+    ];
+    RefSample {
+        xd: s[0] * g[0],
+        xd_dot: s[1] * g[0] + s[0] * g[1],
+        xd_ddot: s[2] * g[0] + 2.0 * s[1] * g[1] + s[0] * g[2],
+        xd_dddot: s[3] * g[0] + 3.0 * s[2] * g[1] + 3.0 * s[1] * g[2] + s[0] * g[3],
+        xd_ddddot: s[4] * g[0]
+            + 4.0 * s[3] * g[1]
+            + 6.0 * s[2] * g[2]
+            + 4.0 * s[1] * g[3]
+            + s[0] * g[4],
+    }
+}
+
+/// Phase increments tabulated by [`TickSampler`] (a power of two: k = a·N + b by shifts).
+const TICK_TABLE: usize = 256;
+
+/// Samples a reference at the ticks t_k = k·T of one run: the controller's samples in the
+/// sampled loop. It gives [`Reference::sample`]`(k·T)` to round-off, cheaper for a sine.
+///
+/// For a sine, sin θ_k and cos θ_k (θ_k = ω k T + φ) come from exact angle addition instead of
+/// a libm call per tick: with k = a·N + b (N = 256), θ_k = θ_a + β_b where θ_a = ω (aN T) + φ
+/// and β_b = ω (b T), so sin θ_k = sin θ_a cos β_b + cos θ_a sin β_b and
+/// cos θ_k = cos θ_a cos β_b − sin θ_a sin β_b. The N pairs (sin β_b, cos β_b) are tabulated when
+/// the sampler is made (on the stack, 4 KiB) and (sin θ_a, cos θ_a) is evaluated once every N
+/// ticks. Every value is a fresh product of correctly rounded sines, so the error stays within a
+/// few ulp and does not grow with k (no recurrence); the direct call's own argument ω t + φ is
+/// rounded to |θ| ε. Other reference kinds are sampled directly.
+pub struct TickSampler<'a> {
+    reference: &'a Reference,
+    period: f64,
+    sine: Option<SineTicks>,
+}
+
+/// The sine's tables (see [`TickSampler`]).
+struct SineTicks {
+    amplitude: f64,
+    w: f64,
+    phase: f64,
+    onset: f64,
+    /// (sin β_b, cos β_b), β_b = ω b T, b = 0..N.
+    inc: [[f64; 2]; TICK_TABLE],
+    /// The block a whose (sin θ_a, cos θ_a) is in `base` (`u64::MAX` before the first).
+    block: u64,
+    base: [f64; 2],
+}
+
+impl<'a> TickSampler<'a> {
+    /// A sampler of `reference` at the multiples of `period` (s).
+    pub fn new(reference: &'a Reference, period: f64) -> Self {
+        let sine = match *reference {
+            Reference::Sine {
+                amplitude,
+                freq_hz,
+                phase,
+                onset,
+            } => {
+                let w = 2.0 * PI * freq_hz;
+                let mut inc = [[0.0; 2]; TICK_TABLE];
+                for (b, v) in inc.iter_mut().enumerate() {
+                    let (s, c) = (w * (b as f64 * period)).sin_cos();
+                    *v = [s, c];
+                }
+                Some(SineTicks {
+                    amplitude,
+                    w,
+                    phase,
+                    onset,
+                    inc,
+                    block: u64::MAX,
+                    base: [0.0, 1.0],
+                })
+            }
+            _ => None,
+        };
+        TickSampler {
+            reference,
+            period,
+            sine,
+        }
+    }
+
+    /// xd and its derivatives at t_k = k·T.
+    #[inline]
+    pub fn sample(&mut self, k: u64) -> RefSample {
+        let t = k as f64 * self.period;
+        let Some(s) = &mut self.sine else {
+            return self.reference.sample(t);
+        };
+        let (a, b) = (k / TICK_TABLE as u64, (k % TICK_TABLE as u64) as usize);
+        if a != s.block {
+            let (sa, ca) =
+                (s.w * ((a * TICK_TABLE as u64) as f64 * self.period) + s.phase).sin_cos();
+            s.base = [sa, ca];
+            s.block = a;
+        }
+        let ([sa, ca], [sb, cb]) = (s.base, s.inc[b]);
+        sine_sample(
+            s.amplitude,
+            s.w,
+            s.onset,
+            t,
+            sa * cb + ca * sb,
+            ca * cb - sa * sb,
+        )
+    }
+}
+
 impl Reference {
     /// xd and its derivatives at time `t` (s).
     pub fn sample(&self, t: f64) -> RefSample {
@@ -99,43 +247,7 @@ impl Reference {
             } => {
                 let w = 2.0 * PI * freq_hz;
                 let (sn, cs) = (w * t + phase).sin_cos();
-                let w2 = w * w;
-                let g = [
-                    amplitude * sn,
-                    amplitude * w * cs,
-                    -amplitude * w2 * sn,
-                    -amplitude * w2 * w * cs,
-                    amplitude * w2 * w2 * sn,
-                ];
-                if onset <= 0.0 || t >= onset {
-                    return RefSample {
-                        xd: g[0],
-                        xd_dot: g[1],
-                        xd_ddot: g[2],
-                        xd_dddot: g[3],
-                        xd_ddddot: g[4],
-                    };
-                }
-                let s = onset_window(t / onset);
-                let s = [
-                    s[0],
-                    s[1] / onset,
-                    s[2] / (onset * onset),
-                    s[3] / onset.powi(3),
-                    s[4] / onset.powi(4),
-                ];
-                // Leibniz rule for (S g)^(n).
-                RefSample {
-                    xd: s[0] * g[0],
-                    xd_dot: s[1] * g[0] + s[0] * g[1],
-                    xd_ddot: s[2] * g[0] + 2.0 * s[1] * g[1] + s[0] * g[2],
-                    xd_dddot: s[3] * g[0] + 3.0 * s[2] * g[1] + 3.0 * s[1] * g[2] + s[0] * g[3],
-                    xd_ddddot: s[4] * g[0]
-                        + 4.0 * s[3] * g[1]
-                        + 6.0 * s[2] * g[2]
-                        + 4.0 * s[1] * g[3]
-                        + s[0] * g[4],
-                }
+                sine_sample(amplitude, w, onset, t, sn, cs)
             }
             Reference::Square { amplitude, period } => {
                 let phase = (t / period).rem_euclid(1.0);
@@ -264,6 +376,101 @@ mod tests {
             let s = onset_window(i as f64 / 100.0);
             assert!(s[0] > prev && s[1] > 0.0);
             prev = s[0];
+        }
+    }
+
+    /// The factored derivatives agree with the term-by-term derivatives of the expanded
+    /// polynomial (an independent implementation). Tolerance: the expanded sums cancel, so their
+    /// round-off is about ε·Σ|terms|; 16 ε·Σ|terms| bounds both sides' errors.
+    #[test]
+    fn onset_window_factored_form_matches_expanded_polynomial() {
+        let c = [126.0, -420.0, 540.0, -315.0, 70.0]; // coefficients of x⁵..x⁹
+        for i in 1..1000 {
+            let x = i as f64 / 1000.0;
+            let got = onset_window(x);
+            for (k, g) in got.iter().enumerate() {
+                let (mut sum, mut mag) = (0.0, 0.0);
+                for (j, cj) in c.iter().enumerate() {
+                    let n = (j + 5) as i32;
+                    let falling: f64 = (0..k as i32).map(|m| (n - m) as f64).product();
+                    let term = cj * falling * x.powi(n - k as i32);
+                    sum += term;
+                    mag += term.abs();
+                }
+                assert!(
+                    (g - sum).abs() <= 16.0 * f64::EPSILON * mag,
+                    "S^({k})({x}) = {g}, expanded {sum}"
+                );
+            }
+        }
+    }
+
+    /// The tick sampler's angle addition gives `Reference::sample(k·T)` to round-off at every
+    /// tick, in and after the onset window, across many table blocks. Bound: the direct call
+    /// rounds its argument θ = ω t + φ to |θ| ε and both sides round a few more times, so each
+    /// of sin θ, cos θ may differ by (|θ| + 8) ε; derivative n is a Leibniz sum, so its error is
+    /// at most that times Mₙ = Σⱼ C(n, j) |S⁽ⁿ⁻ʲ⁾| A ωʲ (S ≡ 1 after the onset), doubled for the
+    /// products' own rounding. A table off by one tick would be wrong by ω T ≈ 6e-6 relative.
+    #[test]
+    fn tick_sampler_matches_direct_sampling() {
+        let period = 1e-5;
+        for (onset, phase) in [(1.0, 0.0), (0.0, 0.4), (2.5, -1.1)] {
+            let r = Reference::Sine {
+                amplitude: 0.61,
+                freq_hz: 0.1,
+                phase,
+                onset,
+            };
+            let mut ticks = TickSampler::new(&r, period);
+            let w = 2.0 * PI * 0.1;
+            for k in (0..3_000_000u64).step_by(7).chain(2_999_990..3_000_000) {
+                let t = k as f64 * period;
+                let (a, b) = (ticks.sample(k), r.sample(t));
+                let win = if onset > 0.0 && t < onset {
+                    let s = onset_window(t / onset);
+                    [0, 1, 2, 3, 4].map(|n| s[n] / onset.powi(n as i32))
+                } else {
+                    [1.0, 0.0, 0.0, 0.0, 0.0]
+                };
+                let delta = ((w * t + phase).abs() + 8.0) * f64::EPSILON;
+                let binom = [
+                    [1.0, 0.0, 0.0, 0.0, 0.0],
+                    [1.0, 1.0, 0.0, 0.0, 0.0],
+                    [1.0, 2.0, 1.0, 0.0, 0.0],
+                    [1.0, 3.0, 3.0, 1.0, 0.0],
+                    [1.0, 4.0, 6.0, 4.0, 1.0],
+                ];
+                let got = [a.xd, a.xd_dot, a.xd_ddot, a.xd_dddot, a.xd_ddddot];
+                let want = [b.xd, b.xd_dot, b.xd_ddot, b.xd_dddot, b.xd_ddddot];
+                for n in 0..5 {
+                    let m: f64 = (0..=n)
+                        .map(|j| binom[n][j] * win[n - j].abs() * 0.61 * w.powi(j as i32))
+                        .sum();
+                    assert!(
+                        (got[n] - want[n]).abs() <= 2.0 * delta * m + 1e-300,
+                        "onset {onset}, phase {phase}, k = {k}: derivative {n}: {} vs {}",
+                        got[n],
+                        want[n]
+                    );
+                }
+            }
+        }
+        // Other kinds are sampled directly: identical values.
+        for r in [
+            Reference::Square {
+                amplitude: 0.61,
+                period: 10.0,
+            },
+            Reference::PrefilteredSquare {
+                amplitude: 0.61,
+                period: 10.0,
+                omega_f: 4.0,
+            },
+        ] {
+            let mut ticks = TickSampler::new(&r, period);
+            for k in (0..2_000_000u64).step_by(997) {
+                assert_eq!(ticks.sample(k), r.sample(k as f64 * period));
+            }
         }
     }
 

@@ -894,16 +894,22 @@ impl Scenario {
                     progress,
                 )
             }
-            Coupling::Sampled => {
-                let mut plant = self.plant()?;
-                sim::run_sampled(
-                    plant.as_mut(),
+            Coupling::Sampled => match self.spec.plant.kind {
+                PlantKind::Analytic => sim::run_sampled(
+                    &mut self.analytic_plant(),
                     ctrl.as_ref(),
                     &self.reference,
                     &self.sim,
                     progress,
-                )
-            }
+                ),
+                PlantKind::Rapier => sim::run_sampled(
+                    &mut self.rapier_plant()?,
+                    ctrl.as_ref(),
+                    &self.reference,
+                    &self.sim,
+                    progress,
+                ),
+            },
         })
     }
 }

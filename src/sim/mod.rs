@@ -3,7 +3,7 @@
 //! # Timing (sampled coupling)
 //! Time is t_k = k·T from an integer tick counter k (never a running float sum). At each tick:
 //! 1. sample the plant: x_k = x(t_k) (exact state, no noise);
-//! 2. the controller computes Vm_k from (x_k, r(t_k), z_k);
+//! 2. the controller computes Vm_k from (x_k, r(t_k), z_k) (r(t_k) from a [`TickSampler`]);
 //! 3. saturate (if the scenario turns saturation on) to get the applied voltage;
 //! 4. record (metrics at every tick, the trajectory every `record_every`-th tick);
 //! 5. hold Vm_k while the plant advances over [t_k, t_k + T] (its own substeps), and integrate
@@ -28,7 +28,7 @@ use crate::error::Error;
 use crate::metrics::{Metrics, MetricsAcc, MetricsConfig};
 use crate::plant::analytic::{rk4_step, rk4_step_from, TimeMemo};
 use crate::plant::{AnalyticPlant, Plant, State};
-use crate::reference::Reference;
+use crate::reference::{Reference, TickSampler};
 
 /// How controller and plant are coupled in time (see the module doc).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -300,9 +300,9 @@ fn finite_state(x: &State) -> bool {
 }
 
 /// Runs the sampled-data loop (see the module doc) on any plant.
-pub fn run_sampled(
-    plant: &mut dyn Plant,
-    controller: &dyn Controller,
+pub fn run_sampled<P: Plant + ?Sized, C: Controller + ?Sized>(
+    plant: &mut P,
+    controller: &C,
     reference: &Reference,
     cfg: &SimConfig,
     progress: &mut dyn FnMut(u64),
@@ -310,11 +310,12 @@ pub fn run_sampled(
     plant.reset(&cfg.x0);
     let mut books = Books::new(cfg, controller.bands());
     let h = cfg.period / cfg.substeps.max(1) as f64;
-    let mut z = controller.init(0.0, &cfg.x0, &reference.sample(0.0));
+    let mut ticks = TickSampler::new(reference, cfg.period);
+    let mut z = controller.init(0.0, &cfg.x0, &ticks.sample(0));
     for k in 0..=cfg.ticks {
         let t = k as f64 * cfg.period;
         let x = plant.state();
-        let r = reference.sample(t);
+        let r = ticks.sample(k);
         let ev = controller.eval(t, &x, &r, &z);
         let vm = saturate(ev.vm, cfg.saturation);
         // One sum carries any NaN or ∞ (a sum of finite values overflows only past 1e308,
