@@ -89,31 +89,35 @@ fn step_loop_allocates_nothing_per_tick() {
     }
 }
 
-/// On the rapier plant the loop itself adds no allocation either: per tick, the closed loop
-/// allocates exactly what rapier's own step does. (rapier 0.36 allocates inside every step —
-/// 8 small blocks here: its modified-body list, the multibody solver's dynamic vectors and the
-/// island solver's cursors; that is rapier's, not ours, and is reported in docs/PERFORMANCE.md.)
+/// On the rapier plant neither rapier's step nor the loop around it allocates per tick.
+/// rapier3d-f64 0.36.1 allocated 8 blocks in every step (its modified-body list, two solver
+/// vectors, two LU factorizations of the mass matrix and the island solver's cursors); the
+/// vendored copy reuses that storage (vendor/README.md). Counting 1 000 and 5 000 ticks and
+/// comparing isolates the per-tick part, which must be exactly zero for both.
 #[test]
-fn rapier_loop_adds_no_allocation_to_rapier_step() {
+fn rapier_step_and_closed_loop_allocate_nothing_per_tick() {
     use flexarm::plant::Plant;
-    let per_tick = |closed_loop: bool| {
+    let s = paper_sine(Coupling::Sampled, 1)
+        .0
+        .with_plant(flexarm::scenario::PlantKind::Rapier)
+        .unwrap();
+    // The counter sees rapier's allocations on this thread: building the multibody allocates.
+    let (built, _) = count(|| s.rapier_plant().unwrap());
+    assert!(built > 0, "building the rapier plant allocated nothing?");
+    for closed_loop in [false, true] {
         let mut counts = vec![];
         for ticks in [1_000u64, 5_000] {
-            let (s, cfg) = paper_sine(Coupling::Sampled, ticks);
-            let s = s.with_plant(flexarm::scenario::PlantKind::Rapier).unwrap();
+            let cfg = SimConfig {
+                ticks,
+                ..s.sim.clone()
+            };
             let ctrl = s.controller().unwrap();
             let mut plant = s.rapier_plant().unwrap();
             let (n, _) = count(|| {
                 if closed_loop {
-                    assert!(run_sampled(
-                        &mut plant,
-                        ctrl.as_ref(),
-                        &s.reference,
-                        &cfg,
-                        &mut |_| {}
-                    )
-                    .stopped
-                    .is_none());
+                    let out =
+                        run_sampled(&mut plant, ctrl.as_ref(), &s.reference, &cfg, &mut |_| {});
+                    assert!(out.stopped.is_none());
                 } else {
                     for k in 0..ticks {
                         plant
@@ -124,15 +128,9 @@ fn rapier_loop_adds_no_allocation_to_rapier_step() {
             });
             counts.push(n);
         }
-        (counts[1] - counts[0]) as f64 / 4_000.0
-    };
-    let (bare, closed) = (per_tick(false), per_tick(true));
-    println!("allocations per tick: rapier step {bare}, closed loop {closed}");
-    assert!(bare > 0.0, "the counter sees rapier's internal allocations");
-    // rapier's own count wanders by a few allocations per thousand steps (its buffers' growth
-    // depends on the motion); an allocation made by the loop would add ≥ 1 per tick.
-    assert!(
-        (closed - bare).abs() < 0.05,
-        "the closed loop allocates more per tick ({closed}) than rapier's step ({bare})"
-    );
+        assert_eq!(
+            counts[0], counts[1],
+            "closed loop: {closed_loop}: allocations grew with the number of ticks: {counts:?}"
+        );
+    }
 }
