@@ -2,10 +2,13 @@
 //! (period 1e-5 s): throughput in simulated seconds. IDs: `closed_loop/<plant>_<coupling>/1s`
 //! (`analytic_continuous` is the paper's coupling and the scenario default; `analytic_sampled`
 //! and `rapier_sampled` run the sampled loop with the discrete-time controller).
+//! `analytic_continuous_ode` times the continuous coupling's joint ODE alone (the law at every
+//! RK4 stage, no metrics, recording or checks): the "bare step" a continuous tick contains.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use flexarm::scenario::{PlantKind, Scenario};
-use flexarm::sim::Coupling;
+use flexarm::sim::{continuous_period, joint, Coupling};
+use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("closed_loop");
@@ -31,6 +34,37 @@ fn bench(c: &mut Criterion) {
             b.iter(|| s.run(&mut |_| {}).unwrap())
         });
     }
+    // The continuous coupling's bare joint ODE (plant + law at every RK4 stage, no metrics,
+    // recording or checks) over the same second: what the continuous tick contains.
+    let s = Scenario::embedded()
+        .remove(0)
+        .modified(|sp| sp.timing.duration_s = 1.0)
+        .unwrap();
+    g.bench_with_input(
+        BenchmarkId::new("analytic_continuous_ode", "1s"),
+        &s,
+        |b, s| {
+            let (plant, ctrl) = (s.analytic_plant(), s.controller().unwrap());
+            b.iter(|| {
+                let z0 = ctrl.init(0.0, &s.sim.x0, &s.reference.sample(0.0));
+                let mut w = joint(&s.sim.x0, &z0);
+                for k in 0..s.sim.ticks {
+                    let t = k as f64 * s.sim.period;
+                    w = continuous_period(
+                        &plant,
+                        ctrl.as_ref(),
+                        &s.reference,
+                        &s.sim,
+                        t,
+                        &w,
+                        None,
+                        &mut |_, _| {},
+                    );
+                }
+                black_box(w)
+            })
+        },
+    );
     // rapier runs the sampled loop (a continuous-coupled scenario is re-targeted to sampled).
     let s = Scenario::embedded()
         .remove(0)

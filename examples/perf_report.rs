@@ -92,13 +92,27 @@ fn main() {
     };
     println!("\n| ratio (one run) | measured | budget | |\n|---|---:|---:|---|");
     let plant_a = get("plant_step/analytic_rk4/0.00001");
-    for c in ["continuous", "sampled"] {
-        let tick = get(&format!("closed_loop/analytic_{c}/1s")).map(|v| v / TICKS_PER_S);
-        line(
-            &format!("analytic closed-loop tick ({c}) / bare RK4 step"),
-            tick.zip(plant_a).map(|(a, b)| a / b),
-            2.0,
-            false,
+    let tick = |c: &str| get(&format!("closed_loop/analytic_{c}/1s")).map(|v| v / TICKS_PER_S);
+    line(
+        "analytic closed-loop tick (sampled) / bare RK4 step",
+        tick("sampled").zip(plant_a).map(|(a, b)| a / b),
+        2.0,
+        false,
+    );
+    // The continuous tick contains no bare plant step: it is one period of the joint ODE with
+    // the law at every RK4 stage. Its loop overhead is budgeted like rapier's (the tick against
+    // the bare joint-ODE period it contains); the joint ODE against the plant alone is shown
+    // for information (4 law evaluations per period by construction).
+    let ode = tick("continuous_ode");
+    line(
+        "analytic closed-loop tick (continuous) / bare joint-ODE period",
+        tick("continuous").zip(ode).map(|(a, b)| a / b),
+        1.1,
+        false,
+    );
+    if let Some(r) = tick("continuous").zip(plant_a).map(|(a, b)| a / b) {
+        println!(
+            "| analytic closed-loop tick (continuous) / bare RK4 step | {r:.3} | – | information: the law runs at all 4 RK4 stages |"
         );
     }
     let rapier_step = res

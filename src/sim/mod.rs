@@ -366,10 +366,77 @@ pub fn run_sampled<P: Plant + ?Sized, C: Controller + ?Sized>(
     books.finish(None)
 }
 
-/// The joint plant + controller state of the continuous coupling.
-type Joint = SVector<f64, { 4 + MAX_CTRL_STATES }>;
+/// The joint plant + controller state of the continuous coupling: w = (x, z), x the plant's
+/// 4 states, z the controller's (padded to `MAX_CTRL_STATES`).
+pub type Joint = SVector<f64, { 4 + MAX_CTRL_STATES }>;
 
-/// Runs the continuous coupling (see the module doc) on the analytic plant.
+/// The joint state w = (x, z).
+pub fn joint(x: &State, z: &CtrlState) -> Joint {
+    let mut w = Joint::zeros();
+    w.fixed_rows_mut::<4>(0).copy_from(x);
+    w.fixed_rows_mut::<MAX_CTRL_STATES>(4).copy_from(z);
+    w
+}
+
+#[inline]
+fn split(w: &Joint) -> (State, CtrlState) {
+    (
+        w.fixed_rows::<4>(0).into_owned(),
+        w.fixed_rows::<MAX_CTRL_STATES>(4).into_owned(),
+    )
+}
+
+/// One period [t, t + T] of the continuous coupling without the loop's bookkeeping:
+/// `cfg.substeps` classical RK4 steps of the joint ODE
+/// ẇ = (f(x, sat(Vm(t, x, r(t), z)), TL(t)), ż(t, x, r(t), z)), the control law evaluated at
+/// every stage (4 per RK4 step; the reference and disturbance once per distinct stage time).
+/// `first`, the law's evaluation at (t, w) when the caller already has it, is reused as the
+/// first stage; `check` sees every other stage's evaluation (escape detection).
+pub fn continuous_period(
+    plant: &AnalyticPlant,
+    controller: &(impl Controller + ?Sized),
+    reference: &Reference,
+    cfg: &SimConfig,
+    t: f64,
+    w: &Joint,
+    first: Option<&Eval>,
+    check: &mut impl FnMut(f64, &Eval),
+) -> Joint {
+    let h = cfg.period / cfg.substeps.max(1) as f64;
+    let mut memo = TimeMemo::new();
+    let mut f = |tt, ww: &Joint| {
+        let (x, z) = split(ww);
+        let (r, tl) = memo.get(tt, |tt| {
+            (reference.sample(tt), plant.disturbance().accel(tt))
+        });
+        let ev = controller.eval(tt, &x, &r, &z);
+        check(tt, &ev);
+        joint(
+            &plant.derivative_with_tl(&x, saturate(ev.vm, cfg.saturation), tl),
+            &ev.zdot,
+        )
+    };
+    let mut w = *w;
+    for i in 0..cfg.substeps.max(1) {
+        let ts = t + i as f64 * h;
+        w = match (i, first) {
+            (0, Some(ev)) => {
+                let (x, _) = split(&w);
+                let k1 = joint(
+                    &plant.derivative(t, &x, saturate(ev.vm, cfg.saturation)),
+                    &ev.zdot,
+                );
+                rk4_step_from(ts, &w, h, k1, &mut f)
+            }
+            _ => rk4_step(ts, &w, h, &mut f),
+        };
+    }
+    w
+}
+
+/// Runs the continuous coupling (see the module doc) on the analytic plant: at each tick the
+/// law's evaluation is recorded and checked, then reused as the first RK4 stage of
+/// [`continuous_period`].
 pub fn run_continuous(
     plant: &AnalyticPlant,
     controller: &dyn Controller,
@@ -378,17 +445,8 @@ pub fn run_continuous(
     progress: &mut dyn FnMut(u64),
 ) -> RunOutput {
     let mut books = Books::new(cfg, controller.bands());
-    let h = cfg.period / cfg.substeps.max(1) as f64;
     let z0 = controller.init(0.0, &cfg.x0, &reference.sample(0.0));
-    let mut w = Joint::zeros();
-    w.fixed_rows_mut::<4>(0).copy_from(&cfg.x0);
-    w.fixed_rows_mut::<MAX_CTRL_STATES>(4).copy_from(&z0);
-    let split = |w: &Joint| -> (State, CtrlState) {
-        (
-            w.fixed_rows::<4>(0).into_owned(),
-            w.fixed_rows::<MAX_CTRL_STATES>(4).into_owned(),
-        )
-    };
+    let mut w = joint(&cfg.x0, &z0);
     for k in 0..=cfg.ticks {
         let t = k as f64 * cfg.period;
         let (x, z) = split(&w);
@@ -404,36 +462,16 @@ pub fn run_continuous(
         if k == cfg.ticks {
             break;
         }
-        // The tick's evaluation is the first RK4 stage of the first substep; time-only terms
-        // (reference, disturbance) are shared by the two middle stages.
-        let joint = |xdot: &State, zdot: &CtrlState| {
-            let mut d = Joint::zeros();
-            d.fixed_rows_mut::<4>(0).copy_from(xdot);
-            d.fixed_rows_mut::<MAX_CTRL_STATES>(4).copy_from(zdot);
-            d
-        };
-        let mut memo = TimeMemo::new();
-        for i in 0..cfg.substeps.max(1) {
-            let ts = t + i as f64 * h;
-            let mut f = |tt, ww: &Joint| {
-                let (x, z) = split(ww);
-                let (r, tl) = memo.get(tt, |tt| {
-                    (reference.sample(tt), plant.disturbance().accel(tt))
-                });
-                let ev = controller.eval(tt, &x, &r, &z);
-                books.check(tt, &ev);
-                joint(
-                    &plant.derivative_with_tl(&x, saturate(ev.vm, cfg.saturation), tl),
-                    &ev.zdot,
-                )
-            };
-            w = if i == 0 {
-                let k1 = joint(&plant.derivative(t, &x, vm), &ev.zdot);
-                rk4_step_from(ts, &w, h, k1, f)
-            } else {
-                rk4_step(ts, &w, h, &mut f)
-            };
-        }
+        w = continuous_period(
+            plant,
+            controller,
+            reference,
+            cfg,
+            t,
+            &w,
+            Some(&ev),
+            &mut |tt, ev| books.check(tt, ev),
+        );
         if let Some(stop) = books.end_period(cfg.on_escape) {
             return books.finish(Some(stop));
         }
