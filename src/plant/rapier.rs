@@ -43,8 +43,9 @@
 //! state is rapier's joint coordinates and generalized velocities, exactly as simulated.
 //!
 //! # Allocation
-//! [`RapierPlant::advance`] allocates nothing of its own; rapier 0.36's step allocates
-//! internally (its dense LU of the 2 × 2 mass matrix is rebuilt every substep).
+//! [`RapierPlant::advance`] allocates nothing, and neither does rapier's step: stock rapier
+//! 0.36.1 allocated 8 blocks per step (the mass matrix's LU among them), and the vendored copy
+//! (`vendor/README.md`) reuses that storage, with bit-identical results (`tests/alloc.rs`).
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use rapier3d_f64::math::{Matrix, Pose, Rotation, Vector};
