@@ -299,7 +299,8 @@ fn finite_state(x: &State) -> bool {
     x.iter().all(|v| v.is_finite())
 }
 
-/// Runs the sampled-data loop (see the module doc) on any plant.
+/// Runs the sampled-data loop (see the module doc) on any plant. Generic so that a concrete
+/// plant's step is called without a vtable (`&mut dyn Plant` works too).
 pub fn run_sampled<P: Plant + ?Sized, C: Controller + ?Sized>(
     plant: &mut P,
     controller: &C,
