@@ -35,7 +35,7 @@ use crate::plant::rapier::{DampingModel, InputSampling, RapierOptions, SpringMod
 use crate::report::plot::{self, Panel, Series};
 use crate::report::{with_atomic, write_atomic};
 use crate::scenario::{PlantKind, Scenario, ScenarioSpec, EMBEDDED};
-use crate::sim::{Coupling, RunOutput, Trajectory};
+use crate::sim::{whole_multiple, Coupling, RunOutput, Trajectory};
 
 /// The open-loop validation scenarios, embedded (identical to the files in `scenarios/`).
 pub const OPEN_LOOP: &[(&str, &str)] = &[
@@ -263,12 +263,7 @@ fn closed_loop_case(
 
 fn check_options(o: &ValidateOptions) -> Result<()> {
     for &h in &o.open_loop_steps {
-        let n = (OPEN_LOOP_SAMPLE / h).round();
-        if !(h.is_finite()
-            && h > 0.0
-            && n >= 1.0
-            && ((n * h - OPEN_LOOP_SAMPLE) / OPEN_LOOP_SAMPLE).abs() < 1e-9)
-        {
+        if whole_multiple(OPEN_LOOP_SAMPLE, h).is_none() {
             return Err(Error::Usage(format!("--steps {h}: each open-loop step must be > 0 and divide the 1 ms comparison interval (e.g. 1e-3, 5e-4, 2e-4, 1e-4, …)")));
         }
     }
@@ -280,8 +275,7 @@ fn check_options(o: &ValidateOptions) -> Result<()> {
         }
     }
     let d = o.closed_loop_duration;
-    let n = (d / 1e-5).round();
-    if !(d.is_finite() && d > 0.0 && n >= 1.0 && ((n * 1e-5 - d) / d).abs() < 1e-9) {
+    if whole_multiple(d, 1e-5).is_none() {
         return Err(Error::Usage(format!(
             "--closed-duration {d}: must be > 0 (s) and a whole multiple of the 1e-5 s control period"
         )));
@@ -366,8 +360,7 @@ pub fn run(opts: &ValidateOptions) -> Result<Validation> {
     for sc in &closed {
         let period = sc.spec.timing.period_s;
         for &h in &closed_steps {
-            let n = (period / h).round();
-            if !(n >= 1.0 && ((n * h - period) / period).abs() < 1e-9) {
+            if whole_multiple(period, h).is_none() {
                 return Err(Error::Usage(format!(
                     "--closed-steps {h}: must divide the control period {period} s of {}",
                     sc.spec.name

@@ -248,35 +248,26 @@ fn compare_command_line_and_its_errors() {
         String::from_utf8_lossy(&bad.stderr)
     );
 
+    // A bad set file: exit code 2 and the error text.
     let set = out.join("bad_set.toml");
-    std::fs::write(
-        &set,
-        "scenarios = [\"nope.toml\"]\n[[controllers]]\nkind = \"lqr\"\n",
-    )
-    .unwrap();
-    let bad = Command::new(exe)
-        .args(["compare", "-q", "--set"])
-        .arg(&set)
-        .arg("-o")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert_eq!(bad.status.code(), Some(2));
-    let msg = String::from_utf8_lossy(&bad.stderr);
+    let run_bad_set = |text: &str| {
+        std::fs::write(&set, text).unwrap();
+        let bad = Command::new(exe)
+            .args(["compare", "-q", "--set"])
+            .arg(&set)
+            .arg("-o")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert_eq!(bad.status.code(), Some(2));
+        String::from_utf8_lossy(&bad.stderr).into_owned()
+    };
+    let msg = run_bad_set("scenarios = [\"nope.toml\"]\n[[controllers]]\nkind = \"lqr\"\n");
     assert!(
         msg.contains("bad_set.toml") && msg.contains("scenarios[0]") && msg.contains("nope.toml"),
         "{msg}"
     );
-
-    std::fs::write(&set, "scenarios = []\ncontrollers = []\nextra = 1\n").unwrap();
-    let bad = Command::new(exe)
-        .args(["compare", "-q", "--set"])
-        .arg(&set)
-        .arg("-o")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert_eq!(bad.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("extra"));
+    let msg = run_bad_set("scenarios = []\ncontrollers = []\nextra = 1\n");
+    assert!(msg.contains("extra"), "{msg}");
     let _ = std::fs::remove_dir_all(&out);
 }

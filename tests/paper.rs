@@ -232,6 +232,9 @@ fn non_finite_state_stops_the_run_with_its_time() {
     let out = run_sampled(&mut plant, &Zero, &s.reference, &s.sim, &mut |_| {});
     match out.stopped {
         Some(Error::NonFinite { t, ref what }) => {
+            // The plant turns NaN in the first period ending at or after 0.25 s and the loop sees
+            // it at that period's end; k·T's round-off may move that end by one tick, so the
+            // stop lies within two control periods (2e-5 s) of 0.25.
             assert!((t - 0.25).abs() < 2e-5, "stopped at {t}");
             assert_eq!(what, "plant state");
         }

@@ -31,6 +31,7 @@ fn every_shipped_scenario_runs() {
         let short = s.modified(|sp| sp.timing.duration_s = 0.3).unwrap();
         let out = short.run(&mut |_| {}).unwrap();
         let m = &out.metrics;
+        // 3·10⁴ ticks of 1e-5 s: t = k·T carries only round-off (~1e-16 relative).
         assert!(
             (m.duration - 0.3).abs() < 1e-9,
             "{}: ran {} s",

@@ -49,6 +49,8 @@ pub enum Switching {
 /// Gains of the classical ISMC (module doc for the defaults' source).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+// The surface gains are repeated flat (not a `#[serde(flatten)]` SurfaceGains) because serde
+// cannot combine `flatten` with `deny_unknown_fields`; `surfaces()` collects them.
 pub struct ClassicalIsmcGains {
     /// Surface and SMD gains: paper Table 2 (c1 s⁻², c2 s⁻¹, c3 s⁻², c4 s⁻¹, ko rad/s, γo
     /// rad⁻¹, τo s).

@@ -40,6 +40,8 @@ use crate::reference::RefSample;
 /// Gains of the super-twisting ISMC (module doc for the defaults' source).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+// The surface gains are repeated flat (not a `#[serde(flatten)]` SurfaceGains) because serde
+// cannot combine `flatten` with `deny_unknown_fields`; `surfaces()` collects them.
 pub struct SuperTwistingGains {
     /// Surface and SMD gains: paper Table 2.
     pub c1: f64,

@@ -45,7 +45,8 @@
 //! # Allocation
 //! [`RapierPlant::advance`] allocates nothing, and neither does rapier's step: stock rapier
 //! 0.36.1 allocated 8 blocks per step (the mass matrix's LU among them), and the vendored copy
-//! (`vendor/README.md`) reuses that storage, with bit-identical results (`tests/alloc.rs`).
+//! (`vendor/README.md`) reuses that storage (zero per tick: `tests/alloc.rs`) with bit-identical
+//! results (`tests/rapier_patch.rs`).
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use rapier3d_f64::math::{Matrix, Pose, Rotation, Vector};
@@ -184,8 +185,7 @@ impl RapierOptions {
             ));
         }
         if h > 0.0 {
-            let n = (period / h).round();
-            if !(n >= 1.0 && ((n * h - period) / period).abs() < 1e-9) {
+            if crate::sim::whole_multiple(period, h).is_none() {
                 return Err(Error::scenario(
                     source,
                     &format!("{field}.physics_step_s"),

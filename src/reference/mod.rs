@@ -447,7 +447,7 @@ mod tests {
                         .map(|j| binom[n][j] * win[n - j].abs() * 0.61 * w.powi(j as i32))
                         .sum();
                     assert!(
-                        (got[n] - want[n]).abs() <= 2.0 * delta * m + 1e-300,
+                        (got[n] - want[n]).abs() <= 2.0 * delta * m,
                         "onset {onset}, phase {phase}, k = {k}: derivative {n}: {} vs {}",
                         got[n],
                         want[n]

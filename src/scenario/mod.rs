@@ -19,7 +19,7 @@ use crate::metrics::MetricsConfig;
 use crate::model::{ArmDescription, ArmParams, Disturbance};
 use crate::plant::{AnalyticPlant, Plant, RapierOptions, RapierPlant, State};
 use crate::reference::Reference;
-use crate::sim::{self, Coupling, CtrlIntegrator, OnEscape, RunOutput, SimConfig};
+use crate::sim::{self, whole_multiple, Coupling, CtrlIntegrator, OnEscape, RunOutput, SimConfig};
 
 /// The embedded default scenarios run by `flexarm` with no arguments (the paper's scenario I
 /// and II with well-posed references; DESIGN §3).
@@ -932,12 +932,6 @@ fn toml_key_at(text: &str, line: usize) -> Option<String> {
         Some(h) => format!("{}.{key}", h.trim_matches(|c| c == '[' || c == ']').trim()),
         None => key.to_string(),
     })
-}
-
-/// n = a/b if a is a whole multiple of b (to 1e-9 relative), else None.
-fn whole_multiple(a: f64, b: f64) -> Option<u64> {
-    let n = (a / b).round();
-    (n >= 1.0 && ((n * b - a) / a).abs() < 1e-9).then_some(n as u64)
 }
 
 /// Collects scenario files: files as given, folders expanded to their `*.toml` (sorted).

@@ -161,6 +161,14 @@ pub struct EscapeInfo {
     pub ratio: f64,
 }
 
+/// n = a/b if a is a whole multiple n ≥ 1 of b, to 1e-9 relative (periods, steps and durations
+/// are written in decimal, so n·b rounds to a only within a few ulp), else `None` (also for
+/// b ≤ 0 and for a non-finite a or b).
+pub fn whole_multiple(a: f64, b: f64) -> Option<u64> {
+    let n = (a / b).round();
+    (n >= 1.0 && ((n * b - a) / a).abs() < 1e-9).then_some(n as u64)
+}
+
 /// Progress is reported every this many ticks.
 pub const PROGRESS_EVERY: u64 = 1 << 14;
 
