@@ -179,6 +179,28 @@ fn main() {
             );
         }
         equal_accuracy(&get, &fmt);
+        // The N-stage controllers: one update (evaluation + Euler step of its states) against
+        // N, and the vector law against the analytic chain's RK4 step.
+        let laws = ["vector_ismc", "decentralized_ismc", "motor_pd", "decoupled_lqr"];
+        let ctl = |law: &str| -> Vec<(f64, f64)> {
+            [1usize, 2, 4, 8, 16, 32]
+                .iter()
+                .filter_map(|&n| get(&format!("controller_step/chain_{law}/{n}")).map(|v| (n as f64, v)))
+                .collect()
+        };
+        let cols: Vec<Vec<(f64, f64)>> = laws.iter().map(|l| ctl(l)).collect();
+        if !cols[0].is_empty() {
+            println!("\n| N | vector ISMC | decentralized ISMC | motor PD | decoupled LQR | vector ISMC / analytic chain RK4 step |\n|---:|---:|---:|---:|---:|---:|");
+            for (i, (n, v)) in cols[0].iter().enumerate() {
+                let other: Vec<String> = cols[1..].iter().map(|c| c.get(i).map_or("–".into(), |p| fmt(p.1))).collect();
+                let ratio = ac.iter().find(|p| p.0 == *n).map_or("–".into(), |p| format!("{:.2}", v / p.1));
+                println!("| {n} | {} | {} | {ratio} |", fmt(*v), other.join(" | "));
+            }
+            println!("\n| ratio (one run) | measured | budget | |\n|---|---:|---:|---|");
+            line("vector ISMC update: fitted cost exponent over N = 2…32", fit(&cols[0]), 1.2, false);
+            let v32 = cols[0].iter().find(|p| p.0 == 32.0).zip(ac.iter().find(|p| p.0 == 32.0)).map(|(v, a)| v.1 / a.1);
+            line("N = 32: vector ISMC update / analytic chain RK4 step", v32, 3.0, false);
+        }
     }
     for (c, id) in [
         ("analytic continuous", "closed_loop/analytic_continuous/1s"),

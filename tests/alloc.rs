@@ -309,3 +309,63 @@ fn chain_closed_loop_allocates_nothing_per_tick() {
         assert_eq!(counts[0], counts[1], "{kind:?}: allocations grew with the ticks: {counts:?}");
     }
 }
+
+/// The N-stage laws allocate nothing per tick: each of them closing the sampled loop on the
+/// analytic chain of N = 2 and 32 horizontal stages (a sine reference per stage, the reduced
+/// model's RNEA and ABA at every tick) and the vector law on the rapier chain of 4 stages: the
+/// count is the same for 300 and 900 ticks.
+#[test]
+fn n_stage_controllers_allocate_nothing_per_tick() {
+    use flexarm::control::{
+        BarrierIsmcGains, Controller, DecentralizedIsmc, DecoupledLqr, MotorPd, QuanserWeights,
+        SmdStart, VectorIsmc,
+    };
+    use flexarm::dynamics::ControlModel;
+    use flexarm::reference::Reference;
+    let cases: Vec<(usize, bool)> = vec![(2, false), (32, false), (4, true)];
+    for (n, rapier) in cases {
+        let desc = chain(n);
+        let full = Arc::new(ChainModel::new(&desc).unwrap());
+        let model = ControlModel::new(&full);
+        let y0 = vec![0.0; n];
+        let g = vec![BarrierIsmcGains::default(); n];
+        let mut laws: Vec<Box<dyn Controller>> = vec![Box::new(VectorIsmc::new(model.clone(), g.clone()))];
+        if !rapier {
+            laws.push(Box::new(DecentralizedIsmc::new(&model, &g, SmdStart::Zero, 0.999, &y0)));
+            laws.push(Box::new(MotorPd::tuned(model.clone(), &y0)));
+            let w: Vec<QuanserWeights> = (0..n).map(QuanserWeights::quanser).collect();
+            laws.push(Box::new(DecoupledLqr::new(&model, &w, Default::default(), &y0).unwrap()));
+        }
+        let refs: Vec<Reference> = (0..n)
+            .map(|_| Reference::Sine { amplitude: 0.05, freq_hz: 0.5, phase: 0.0, onset: 0.1 })
+            .collect();
+        for law in &laws {
+            let mut counts = vec![];
+            for ticks in [300u64, 900] {
+                let cfg = SimConfig {
+                    period: 1e-5,
+                    substeps: 1,
+                    ticks,
+                    record_every: 100,
+                    coupling: Coupling::Sampled,
+                    ctrl_integrator: flexarm::sim::CtrlIntegrator::Euler,
+                    saturation: None,
+                    on_escape: flexarm::sim::OnEscape::Continue,
+                    metrics: Default::default(),
+                    x0: vec![0.0; 4 * n],
+                };
+                let mut plant: Box<dyn flexarm::plant::Plant> = if rapier {
+                    Box::new(RapierPlant::new(&desc, &vec![Disturbance::NONE; n], RapierOptions::default()).unwrap())
+                } else {
+                    Box::new(AnalyticChainPlant::new(full.clone(), vec![Disturbance::NONE; n], 1).unwrap())
+                };
+                let (k, out) = count(|| {
+                    run_sampled(plant.as_mut(), law.as_ref(), Inputs::references(&refs), &cfg, &mut |_| {})
+                });
+                assert!(out.stopped.is_none(), "{} on N = {n}: {:?}", law.name(), out.stopped);
+                counts.push(k);
+            }
+            assert_eq!(counts[0], counts[1], "{} on N = {n} (rapier: {rapier}): allocations grew with the ticks: {counts:?}", law.name());
+        }
+    }
+}

@@ -14,7 +14,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.3"/>
-      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.0018" iyz="0" izz="0.001"/>
+      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.0000801" iyz="0" izz="0.001"/>
     </inertial>
   </link>
   <link name="link1">
@@ -49,7 +49,7 @@
   </transmission>
   <flexarm:motor joint="motor1" actuator="actuator1" drive="voltage"
                  torque_constant="0.00767" back_emf_constant="0.0077" armature_resistance="2.6"
-                 motor_efficiency="0.69" gearbox_efficiency="0.9" rotor_inertia="0" voltage_limit="10"/>
+                 motor_efficiency="0.69" gearbox_efficiency="0.9" rotor_inertia="0.000000351" voltage_limit="10"/>
   <flexarm:spring joint="flex1" stiffness="1.3" rest_angle="0"/>
 
   <!-- Stage 2: motor2 turns hub2; flex2 (coaxial) turns link2 against the spring. -->
@@ -57,7 +57,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.3"/>
-      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.0018" iyz="0" izz="0.001"/>
+      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.0000801" iyz="0" izz="0.001"/>
     </inertial>
   </link>
   <link name="link2">
@@ -92,7 +92,7 @@
   </transmission>
   <flexarm:motor joint="motor2" actuator="actuator2" drive="voltage"
                  torque_constant="0.00767" back_emf_constant="0.0077" armature_resistance="2.6"
-                 motor_efficiency="0.69" gearbox_efficiency="0.9" rotor_inertia="0" voltage_limit="10"/>
+                 motor_efficiency="0.69" gearbox_efficiency="0.9" rotor_inertia="0.000000351" voltage_limit="10"/>
   <flexarm:spring joint="flex2" stiffness="1.3" rest_angle="0"/>
 
   <!-- Stage 3: motor3 turns hub3; flex3 (coaxial) turns link3 against the spring. -->
@@ -100,7 +100,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.3"/>
-      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.0018" iyz="0" izz="0.001"/>
+      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.0000801" iyz="0" izz="0.001"/>
     </inertial>
   </link>
   <link name="link3">
@@ -135,7 +135,7 @@
   </transmission>
   <flexarm:motor joint="motor3" actuator="actuator3" drive="voltage"
                  torque_constant="0.00767" back_emf_constant="0.0077" armature_resistance="2.6"
-                 motor_efficiency="0.69" gearbox_efficiency="0.9" rotor_inertia="0" voltage_limit="10"/>
+                 motor_efficiency="0.69" gearbox_efficiency="0.9" rotor_inertia="0.000000351" voltage_limit="10"/>
   <flexarm:spring joint="flex3" stiffness="1.3" rest_angle="0"/>
 
   <!-- Stage 4: motor4 turns hub4; flex4 (coaxial) turns link4 against the spring. -->
@@ -143,7 +143,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.3"/>
-      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.0018" iyz="0" izz="0.001"/>
+      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.0000801" iyz="0" izz="0.001"/>
     </inertial>
   </link>
   <link name="link4">
@@ -178,7 +178,7 @@
   </transmission>
   <flexarm:motor joint="motor4" actuator="actuator4" drive="voltage"
                  torque_constant="0.00767" back_emf_constant="0.0077" armature_resistance="2.6"
-                 motor_efficiency="0.69" gearbox_efficiency="0.9" rotor_inertia="0" voltage_limit="10"/>
+                 motor_efficiency="0.69" gearbox_efficiency="0.9" rotor_inertia="0.000000351" voltage_limit="10"/>
   <flexarm:spring joint="flex4" stiffness="1.3" rest_angle="0"/>
 
   <!-- The tip point: the origin of the massless link "tip", fixed to the last link. -->

@@ -128,14 +128,14 @@ are single-thread)."
     #[command(
         long_about = "Run every controller of a comparison set on every scenario, in parallel, and write <out>/compare/report.md (what was compared, on what, how tuned; per scenario a metrics table, a ranking and the check of the paper's claim; what won), the tables as CSV, one overlay PNG per scenario and plant (e1, α, Vm; whole run and zoomed after the transient) and each run's resolved scenario and metrics under <out>/compare/runs/.
 
-Default: the embedded set scenarios/compare/compare_paper.toml — the barrier ISMC, LQR, pole placement, PID, classical ISMC (sign and boundary layer) and super-twisting ISMC on the paper's sine and square, nominal and ±20 % stiffness, with the disturbance (42 runs of 20 s at the paper's 1e-5 s; about a minute on 2 cores). Scenario files given on the command line replace the set's scenarios (their own [controller] is ignored); --set names another set file.
+Default: the embedded set scenarios/compare/compare_paper.toml — the barrier ISMC, LQR, pole placement, PID, classical ISMC (sign and boundary layer) and super-twisting ISMC on the paper's sine and square, nominal and ±20 % stiffness, with the disturbance (42 runs of 20 s at the paper's 1e-5 s; about a minute on 2 cores). Scenario files given on the command line replace the set's scenarios (their own [controller] is ignored); --set names another set file, and so does a set file given alone (`flexarm compare scenarios/compare/compare_nlink.toml`: the N-stage laws on the 2DSFL and a 4-stage chain).
 
 Every run keeps its scenario's period: the comparison is at one timing for all controllers. --duration shortens every run.
 
 Exit codes: 0 the comparison ran (a controller that diverges is a result, reported in the tables); 1 I/O failure; 2 bad input."
     )]
     Compare {
-        /// Scenario files or folders (default: the set's scenarios).
+        /// Scenario files or folders (default: the set's scenarios), or one set file.
         scenarios: Vec<PathBuf>,
         /// A comparison set file: `scenarios = [...]` and `[[controllers]]` tables (default: the embedded
         /// scenarios/compare/compare_paper.toml).
@@ -386,7 +386,12 @@ fn run_compare(
     common: &Common,
 ) -> Result<ExitCode> {
     let plants = plant.kinds().to_vec();
-    let mut set = match set {
+    // A set file given as the only positional argument is the set (`flexarm compare SET.toml`).
+    let (set_path, files): (Option<&std::path::Path>, &[PathBuf]) = match (set, files) {
+        (None, [f]) if compare::is_set_file(f) => (Some(f.as_path()), &[]),
+        _ => (set, files),
+    };
+    let mut set = match set_path {
         Some(p) => CompareSet::from_file(p)?,
         None => CompareSet::embedded()?,
     };

@@ -35,7 +35,10 @@ pub use run::{
     plan, residual_vibration, residual_vibration_deg, run_all, CompareOptions, PlannedRun,
     RunResult,
 };
-pub use set::{CompareSet, CompareSetSpec, ControllerEntry, DEFAULT_SET, DEFAULT_SET_SOURCE};
+pub use set::{
+    is_set_file, CompareSet, CompareSetSpec, ControllerEntry, ControllerTable, DEFAULT_SET,
+    DEFAULT_SET_SOURCE,
+};
 
 /// Runs a whole comparison and writes its report under `<out>/compare/`; returns the report's
 /// files.

@@ -24,8 +24,37 @@ pub struct CompareSetSpec {
     pub description: String,
     /// Scenario files, relative to the set file's folder.
     pub scenarios: Vec<String>,
-    /// Controllers, each as a scenario's `[controller]` table (`kind` + its fields).
-    pub controllers: Vec<ControllerSpec>,
+    /// Controllers, each as a scenario's `[controller]` table (`kind` + its fields), with an
+    /// optional `label` for its rows and curves (default: the controller's name).
+    pub controllers: Vec<ControllerTable>,
+}
+
+/// One `[[controllers]]` table: an optional `label` and the `[controller]` fields.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ControllerTable {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    #[serde(flatten)]
+    pub fields: toml::Table,
+}
+
+impl ControllerTable {
+    /// The label and the controller spec of entry `i` of `source`.
+    fn parse(self, i: usize, source: &str) -> Result<(Option<String>, ControllerSpec)> {
+        use serde::de::IntoDeserializer;
+        let spec = ControllerSpec::deserialize(toml::Value::Table(self.fields).into_deserializer())
+            .map_err(|e| Error::scenario(source, &format!("controllers[{i}]"), e.message().trim().to_string()))?;
+        if let Some(l) = &self.label {
+            if l.is_empty() || l.contains(['/', '\\']) {
+                return Err(Error::scenario(
+                    source,
+                    &format!("controllers[{i}].label"),
+                    format!("'{l}': a label names output folders: give a non-empty name without '/'"),
+                ));
+            }
+        }
+        Ok((self.label, spec))
+    }
 }
 
 /// One controller of a set, with the label its rows and curves carry (the controller's name,
@@ -52,6 +81,28 @@ fn toml_error(text: &str, source: &str, e: toml::de::Error) -> Error {
     Error::scenario(source, &field, e.message().trim().to_string())
 }
 
+/// Whether `path` is a comparison set file rather than a scenario: a TOML file with a top-level
+/// `controllers` array (a scenario has a `[controller]` table instead). Unreadable or
+/// unparsable files are not sets (the scenario reader then reports them).
+pub fn is_set_file(path: &Path) -> bool {
+    path.is_file()
+        && std::fs::read_to_string(path)
+            .ok()
+            .and_then(|t| t.parse::<toml::Table>().ok())
+            .is_some_and(|t| t.get("controllers").is_some_and(|c| c.is_array()))
+}
+
+fn parse_controllers(
+    tables: Vec<ControllerTable>,
+    source: &str,
+) -> Result<Vec<(Option<String>, ControllerSpec)>> {
+    tables
+        .into_iter()
+        .enumerate()
+        .map(|(i, t)| t.parse(i, source))
+        .collect()
+}
+
 impl CompareSet {
     /// The embedded default set (`scenarios/compare/compare_paper.toml`).
     pub fn embedded() -> Result<Self> {
@@ -71,10 +122,11 @@ impl CompareSet {
             })?;
             scenarios.push(embedded::parse(&name.display().to_string(), text)?);
         }
+        let controllers = parse_controllers(spec.controllers, DEFAULT_SET_SOURCE)?;
         Self::build(
             DEFAULT_SET_SOURCE.to_string(),
             spec.description,
-            spec.controllers,
+            controllers,
             scenarios,
         )
     }
@@ -101,19 +153,24 @@ impl CompareSet {
             }
             scenarios.push(Scenario::from_file(&f)?);
         }
-        Self::build(source, spec.description, spec.controllers, scenarios)
+        let controllers = parse_controllers(spec.controllers, &source)?;
+        Self::build(source, spec.description, controllers, scenarios)
     }
 
     /// The same controllers on other scenarios (`flexarm compare FILES…`).
     pub fn with_scenarios(self, scenarios: Vec<Scenario>) -> Result<Self> {
-        let specs = self.controllers.into_iter().map(|c| c.spec).collect();
+        let specs = self
+            .controllers
+            .into_iter()
+            .map(|c| (Some(c.label), c.spec))
+            .collect();
         Self::build(self.source, self.description, specs, scenarios)
     }
 
     fn build(
         source: String,
         description: String,
-        specs: Vec<ControllerSpec>,
+        specs: Vec<(Option<String>, ControllerSpec)>,
         scenarios: Vec<Scenario>,
     ) -> Result<Self> {
         if scenarios.is_empty() {
@@ -140,7 +197,7 @@ impl CompareSet {
             }
         }
         let mut controllers: Vec<ControllerEntry> = Vec::new();
-        for (i, c) in specs.into_iter().enumerate() {
+        for (i, (given, c)) in specs.into_iter().enumerate() {
             // Build once on the first scenario, to validate it and learn its name.
             let field = format!("controllers[{i}]");
             let sc = scenarios[0]
@@ -151,10 +208,11 @@ impl CompareSet {
                 .map_err(|e| Error::scenario(&source, &field, e.to_string()))?
                 .name()
                 .to_string();
-            let mut label = name.clone();
+            let base = given.unwrap_or(name);
+            let mut label = base.clone();
             let mut k = 2;
             while controllers.iter().any(|e| e.label == label) {
-                label = format!("{name}-{k}");
+                label = format!("{base}-{k}");
                 k += 1;
             }
             controllers.push(ControllerEntry { label, spec: c });

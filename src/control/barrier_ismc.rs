@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{stage0, Controller, Description, Eval};
+use super::{stage0, Controller, Description, Eval, StageEval};
 use crate::model::Coefficients;
 use crate::plant::State;
 use crate::reference::RefSample;
@@ -140,7 +140,7 @@ const VO: usize = 3;
 /// −λ s/(ε − |s|) for |s| < ε; past the band s is clamped to sign(s)·κ·ε. Returns the value
 /// and whether s had escaped.
 #[inline]
-fn barrier(s: f64, eps: f64, lambda: f64, kappa: f64) -> (f64, bool) {
+pub(crate) fn barrier(s: f64, eps: f64, lambda: f64, kappa: f64) -> (f64, bool) {
     if s.abs() < eps {
         (-lambda * s / (eps - s.abs()), false)
     } else {
@@ -214,6 +214,45 @@ impl BarrierIsmc {
         z[Z2] = -e4;
         z
     }
+
+    /// The law of the type's doc for one stage's state x = [y, ẏ, θ, θ̇], reference sample and
+    /// internal states z = [z1, z2, η, vo]: writes ż into `zdot` (4 entries) and returns the
+    /// input, the surfaces and their escape flags. [`Controller::eval`] is this for stage 0;
+    /// the decentralized N-stage law ([`super::DecentralizedIsmc`]) runs it per stage.
+    #[inline(always)]
+    pub(crate) fn eval_stage(
+        &self,
+        x: &State,
+        r: &RefSample,
+        z: &[f64],
+        zdot: &mut [f64],
+    ) -> StageEval {
+        let g = &self.gains;
+        let n = &self.nominal;
+        let (u, e1, e2, s1, esc1) = self.virtual_control(x, r, z[Z1]);
+        // Sliding mode differentiator (Eq. 46).
+        let phi = g.ko * (g.gamma_o * (u - z[ETA])).atan();
+        let u_dot_hat = z[VO];
+        // Motor loop.
+        let vc = x[0] - x[2];
+        let e3 = vc - u;
+        let e4 = (x[1] - x[3]) - u_dot_hat;
+        let fn_ = (n.a1 - n.b1) * vc + n.f1 * x[3];
+        let vmn = -fn_ - g.c3 * e3 - g.c4 * e4;
+        let s2 = e4 + z[Z2];
+        let (vms, esc2) = barrier(s2, g.eps2, g.lambda2, self.barrier_clamp);
+        let vm = -(vmn + vms) * self.inv[1];
+
+        zdot[Z1] = g.c1 * e1 + g.c2 * e2;
+        zdot[Z2] = g.c3 * e3 + g.c4 * e4;
+        zdot[ETA] = phi;
+        zdot[VO] = (phi - z[VO]) * self.inv[2];
+        StageEval {
+            u: vm,
+            s: [s1, s2],
+            escaped: [esc1, esc2],
+        }
+    }
 }
 
 impl Controller for BarrierIsmc {
@@ -260,30 +299,7 @@ impl Controller for BarrierIsmc {
 
     #[inline]
     fn eval(&self, _t: f64, x: &[f64], r: &[RefSample], z: &[f64], out: &mut Eval) {
-        let g = &self.gains;
-        let n = &self.nominal;
-        let x = &stage0(x);
-        let z = &z[..4];
-        let (u, e1, e2, s1, esc1) = self.virtual_control(x, &r[0], z[Z1]);
-        // Sliding mode differentiator (Eq. 46).
-        let phi = g.ko * (g.gamma_o * (u - z[ETA])).atan();
-        let u_dot_hat = z[VO];
-        // Motor loop.
-        let vc = x[0] - x[2];
-        let e3 = vc - u;
-        let e4 = (x[1] - x[3]) - u_dot_hat;
-        let fn_ = (n.a1 - n.b1) * vc + n.f1 * x[3];
-        let vmn = -fn_ - g.c3 * e3 - g.c4 * e4;
-        let s2 = e4 + z[Z2];
-        let (vms, esc2) = barrier(s2, g.eps2, g.lambda2, self.barrier_clamp);
-        let vm = -(vmn + vms) * self.inv[1];
-
-        let zdot = &mut out.zdot[..4];
-        zdot[Z1] = g.c1 * e1 + g.c2 * e2;
-        zdot[Z2] = g.c3 * e3 + g.c4 * e4;
-        zdot[ETA] = phi;
-        zdot[VO] = (phi - z[VO]) * self.inv[2];
-        out.set_stage0(vm, [s1, s2], [esc1, esc2]);
+        out.stages[0] = self.eval_stage(&stage0(x), &r[0], &z[..4], &mut out.zdot[..4]);
     }
 
     fn bands(&self) -> Option<Vec<[f64; 2]>> {

@@ -12,27 +12,42 @@
 //! - [`SuperTwisting`]: the same surfaces with super-twisting switching;
 //! - [`OpenLoop`]: a voltage profile, no feedback (for validating the plants).
 //!
+//! For N-stage arms (any N, N = 1 included), on the nominal arm's model
+//! ([`crate::dynamics::ControlModel`]):
+//! - [`VectorIsmc`]: the paper's law carried joint by joint (virtual control by RNEA);
+//! - [`DecentralizedIsmc`]: the SRV02 law per joint, couplings left to the sliding mode;
+//! - [`MotorPd`]: motor PD with gravity compensation;
+//! - [`DecoupledLqr`]: one LQR per joint with Quanser's weights.
+//!
 //! Each is tuned once by the rule written in its module doc, never per scenario.
 
 pub mod barrier_ismc;
 pub mod classical_ismc;
+pub mod decentralized_ismc;
+pub mod decoupled_lqr;
 pub mod ismc_core;
 pub mod linear;
 pub mod lqr;
+pub mod motor_pd;
 pub mod open_loop;
 pub mod pid;
 pub mod pole_placement;
 pub mod super_twisting;
+pub mod vector_ismc;
 
 pub use barrier_ismc::{BarrierIsmc, BarrierIsmcGains, SmdStart};
 pub use classical_ismc::{ClassicalIsmc, ClassicalIsmcGains, Switching};
+pub use decentralized_ismc::DecentralizedIsmc;
+pub use decoupled_lqr::{DecoupledLqr, QuanserWeights};
 pub use ismc_core::SurfaceGains;
 pub use linear::Feedforward;
 pub use lqr::{Lqr, LqrWeights};
+pub use motor_pd::{MotorPd, MotorPdGains};
 pub use open_loop::{InputProfile, OpenLoop};
 pub use pid::{Pid, PidGains};
 pub use pole_placement::{PolePlacement, PoleSpec};
 pub use super_twisting::{SuperTwisting, SuperTwistingGains};
+pub use vector_ismc::VectorIsmc;
 
 use crate::plant::State;
 use crate::reference::RefSample;
@@ -53,6 +68,21 @@ pub struct StageEval {
     pub escaped: [bool; 2],
 }
 
+/// Scratch space a law needs beyond its outputs, allocated once per run with its [`Eval`]
+/// ([`Controller::workspace`]): the rigid-body workspace of a law that evaluates the arm's
+/// model ([`crate::dynamics::ControlData`]). Its contents are not part of an
+/// evaluation's value: two workspaces always compare equal.
+#[derive(Clone, Debug, Default)]
+pub struct Workspace {
+    pub(crate) control: Option<crate::dynamics::ControlData>,
+}
+
+impl PartialEq for Workspace {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
 /// One evaluation of a control law, written into buffers allocated once per run
 /// ([`Eval::for_controller`]) so that the loop never allocates.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -62,6 +92,8 @@ pub struct Eval {
     pub zdot: Vec<f64>,
     /// Per stage j = 0…N−1: the input, the sliding variables and their escape flags.
     pub stages: Vec<StageEval>,
+    /// The law's scratch space (empty for the laws that need none).
+    pub work: Workspace,
 }
 
 impl Eval {
@@ -70,12 +102,19 @@ impl Eval {
         Eval {
             zdot: vec![0.0; n_states],
             stages: vec![StageEval::default(); n_stages],
+            work: Workspace::default(),
         }
     }
 
-    /// Buffers sized for `c`.
+    /// The same buffers with `c`'s scratch space ([`Controller::workspace`]).
+    pub fn with_workspace_of(mut self, c: &(impl Controller + ?Sized)) -> Self {
+        self.work = c.workspace();
+        self
+    }
+
+    /// Buffers sized for `c`, with its scratch space.
     pub fn for_controller(c: &(impl Controller + ?Sized)) -> Self {
-        Self::new(c.n_stages(), c.n_states())
+        Self::new(c.n_stages(), c.n_states()).with_workspace_of(c)
     }
 
     /// Whether any stage escaped its band at this evaluation.
@@ -135,6 +174,11 @@ pub trait Controller: Send + Sync {
     /// explicit RK4, if it has fast internal dynamics.
     fn max_stable_step(&self) -> Option<f64> {
         None
+    }
+    /// The scratch space [`Controller::eval`] expects in [`Eval::work`] (allocated once per
+    /// run). Default: none.
+    fn workspace(&self) -> Workspace {
+        Workspace::default()
     }
 }
 

@@ -24,7 +24,9 @@
 mod algorithms;
 mod data;
 mod forces;
+mod hybrid;
 mod model;
+mod control_model;
 pub mod spatial;
 
 pub(crate) use algorithms::aba_after_kinematics;
@@ -35,6 +37,7 @@ pub use data::ChainData;
 pub use forces::generalized_forces;
 pub(crate) use forces::generalized_forces_with;
 pub use model::ChainModel;
+pub use control_model::{ControlData, ControlModel, ControlStage};
 
 /// The joint coordinates of the 4N state x = [yj, ẏj, θj, θ̇j] (stage-major, rad and rad/s):
 /// q(2j) = θj, q(2j+1) = αj = yj − θj, v(2j) = θ̇j, v(2j+1) = ẏj − θ̇j.

@@ -4,12 +4,13 @@
 use super::spec::*;
 use super::Scenario;
 use crate::control::{
-    BarrierIsmc, ClassicalIsmc, Controller, Lqr, OpenLoop, Pid, PolePlacement, SuperTwisting,
+    BarrierIsmc, BarrierIsmcGains, ClassicalIsmc, Controller, DecentralizedIsmc, DecoupledLqr,
+    Lqr, MotorPd, OpenLoop, Pid, PolePlacement, QuanserWeights, SuperTwisting, VectorIsmc,
 };
 use crate::error::{Error, Result};
 use std::sync::Arc;
 
-use crate::dynamics::ChainModel;
+use crate::dynamics::{ChainModel, ControlModel};
 use crate::model::{ArmDescription, ArmParams, Drive};
 use crate::plant::chain::ChainTip;
 use crate::plant::{AnalyticChainPlant, AnalyticPlant, Plant, RapierPlant};
@@ -165,14 +166,94 @@ pub(super) fn controller(sc: &Scenario) -> Result<Box<dyn Controller>> {
             return Err(bad(
                 "controller.kind",
                 format!(
-                    "\"{kind}\" is a single-stage law for a voltage-driven arm; this arm has {n} stage(s) with a {:?} drive: use \"open_loop\"",
+                    "\"{kind}\" is a single-stage law for a voltage-driven arm; this arm has {n} stage(s) with a {:?} drive: use one of the N-stage laws (\"vector_ismc\", \"decentralized_ismc\", \"motor_pd\", \"decoupled_lqr\") or \"open_loop\"",
                     s.motor.drive
                 ),
             ));
         }
         Ok(sc.nominal_params().coefficients())
     };
+    // The N-stage laws: the nominal arm's reduced model and the initial link angles.
+    let reduced = || -> Result<std::sync::Arc<ControlModel>> {
+        Ok(ControlModel::new(&ChainModel::new(&sc.arm)?))
+    };
+    let y0: Vec<f64> = sc.sim.x0.chunks_exact(4).map(|s| s[0]).collect();
+    let per_stage = |what: &str, items: usize| {
+        bad(
+            &format!("controller.{what}"),
+            format!("{items} [[controller.{what}]] entries for a {n}-stage arm: give one per stage, or one [controller.{what}] for every stage"),
+        )
+    };
+    let ismc_gains = |g: &PerStage<BarrierIsmcGains>, clamp: f64| -> Result<Vec<BarrierIsmcGains>> {
+        let gains = g
+            .for_stages(n)
+            .ok_or_else(|| per_stage("gains", g.items().len()))?;
+        for (i, gi) in g.items() {
+            if let Some((name, v)) = gi.first_invalid() {
+                let at = i.map(|i| format!("[{i}]")).unwrap_or_default();
+                return Err(bad(
+                    &format!("controller.gains{at}.{name}"),
+                    format!("{v}: must be a finite number > 0"),
+                ));
+            }
+        }
+        if !(clamp > 0.0 && clamp < 1.0) {
+            return Err(bad(
+                "controller.barrier_clamp",
+                format!("{clamp}: must lie in (0, 1)"),
+            ));
+        }
+        Ok(gains)
+    };
     Ok(match &sc.spec.controller {
+        ControllerSpec::VectorIsmc(c) => {
+            let gains = ismc_gains(&c.gains, c.barrier_clamp)?;
+            let mut v = VectorIsmc::new(reduced()?, gains);
+            v.barrier_clamp = c.barrier_clamp;
+            Box::new(v)
+        }
+        ControllerSpec::DecentralizedIsmc(c) => {
+            let gains = ismc_gains(&c.gains, c.barrier_clamp)?;
+            Box::new(DecentralizedIsmc::new(
+                reduced()?.as_ref(),
+                &gains,
+                c.smd_start,
+                c.barrier_clamp,
+                &y0,
+            ))
+        }
+        ControllerSpec::MotorPd(c) => match &c.gains {
+            None => Box::new(MotorPd::tuned(reduced()?, &y0)),
+            Some(g) => {
+                let gains = g
+                    .for_stages(n)
+                    .ok_or_else(|| per_stage("gains", g.items().len()))?;
+                for (i, gi) in g.items() {
+                    if let Err((f, m)) = gi.validate() {
+                        let at = i.map(|i| format!("[{i}]")).unwrap_or_default();
+                        return Err(bad(&format!("controller.gains{at}.{f}"), m));
+                    }
+                }
+                Box::new(MotorPd::new(reduced()?, gains))
+            }
+        },
+        ControllerSpec::DecoupledLqr(c) => {
+            let weights = match &c.weights {
+                None => (0..n).map(QuanserWeights::quanser).collect(),
+                Some(w) => w
+                    .for_stages(n)
+                    .ok_or_else(|| per_stage("weights", w.items().len()))?,
+            };
+            Box::new(
+                DecoupledLqr::new(reduced()?.as_ref(), &weights, c.feedforward, &y0).map_err(|e| match e {
+                    Error::Failed(m) => Error::Failed(format!(
+                        "{}: controller.weights: the LQR design failed: {m}",
+                        sc.source
+                    )),
+                    e => bad("controller.weights", format!("{e}")),
+                })?,
+            )
+        }
         ControllerSpec::BarrierIsmc(c) => {
             let nominal = single("barrier_ismc")?;
             gain_error(c.gains.first_invalid())?;

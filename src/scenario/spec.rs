@@ -4,8 +4,8 @@
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::control::{
-    BarrierIsmcGains, ClassicalIsmcGains, Feedforward, InputProfile, LqrWeights, PidGains,
-    PoleSpec, SmdStart, SuperTwistingGains, Switching,
+    BarrierIsmcGains, ClassicalIsmcGains, Feedforward, InputProfile, LqrWeights, MotorPdGains,
+    PidGains, PoleSpec, QuanserWeights, SmdStart, SuperTwistingGains, Switching,
 };
 use crate::metrics::MetricsConfig;
 use crate::plant::RapierOptions;
@@ -39,6 +39,13 @@ impl<T: Clone> PerStage<T> {
             PerStage::One(v) => vec![(None, v)],
             PerStage::Each(v) => v.iter().enumerate().map(|(i, v)| (Some(i), v)).collect(),
         }
+    }
+}
+
+impl<T: Default> Default for PerStage<T> {
+    /// One default value for every stage.
+    fn default() -> Self {
+        PerStage::One(T::default())
     }
 }
 
@@ -200,6 +207,83 @@ pub enum ControllerSpec {
     ClassicalIsmc(ClassicalIsmcSpec),
     /// Super-twisting ISMC on the same surfaces ([`crate::control::SuperTwisting`]).
     SuperTwisting(SuperTwistingSpec),
+    /// The paper's law carried joint by joint onto an N-stage arm
+    /// ([`crate::control::VectorIsmc`]; any N, N = 1 included).
+    VectorIsmc(VectorIsmcSpec),
+    /// The SRV02 law per joint, couplings left to the sliding mode
+    /// ([`crate::control::DecentralizedIsmc`]).
+    DecentralizedIsmc(DecentralizedIsmcSpec),
+    /// Motor PD with gravity compensation ([`crate::control::MotorPd`]).
+    MotorPd(MotorPdSpec),
+    /// One LQR per joint with Quanser's weights ([`crate::control::DecoupledLqr`]).
+    DecoupledLqr(DecoupledLqrSpec),
+}
+
+/// `kind = "vector_ismc"`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VectorIsmcSpec {
+    /// κ: past the band, s is clamped to κ·ε (default 0.999).
+    pub barrier_clamp: f64,
+    /// `[controller.gains]` (every joint) or `[[controller.gains]]` (one per joint): the
+    /// barrier ISMC's gains, defaults the paper's Table 2 for every joint. The SMD starts at
+    /// zero, as the paper writes it.
+    pub gains: PerStage<BarrierIsmcGains>,
+}
+
+impl Default for VectorIsmcSpec {
+    fn default() -> Self {
+        VectorIsmcSpec {
+            barrier_clamp: 0.999,
+            gains: PerStage::default(),
+        }
+    }
+}
+
+/// `kind = "decentralized_ismc"`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DecentralizedIsmcSpec {
+    /// As for `barrier_ismc` (default `zero`).
+    pub smd_start: SmdStart,
+    /// κ (default 0.999).
+    pub barrier_clamp: f64,
+    /// As for `vector_ismc`.
+    pub gains: PerStage<BarrierIsmcGains>,
+}
+
+impl Default for DecentralizedIsmcSpec {
+    fn default() -> Self {
+        DecentralizedIsmcSpec {
+            smd_start: SmdStart::Zero,
+            barrier_clamp: 0.999,
+            gains: PerStage::default(),
+        }
+    }
+}
+
+/// `kind = "motor_pd"`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotorPdSpec {
+    /// `[controller.gains]` or `[[controller.gains]]`: kp (N m/rad), kd (N m s/rad). Absent:
+    /// per joint the rule of `control::MotorPd` (critically damped at a third of the joint's
+    /// flexible frequency).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gains: Option<PerStage<MotorPdGains>>,
+}
+
+/// `kind = "decoupled_lqr"`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DecoupledLqrSpec {
+    /// As for `lqr` (default `model_inverse`, on each joint's own model).
+    pub feedforward: Feedforward,
+    /// `[controller.weights]` or `[[controller.weights]]`: q on Quanser's [θ, α, θ̇, α̇], r.
+    /// Absent: Quanser's diag(2500, 1, 1, 100) for the first joint, diag(2500, 1, 1, 50) for
+    /// every later one, R = 10.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub weights: Option<PerStage<QuanserWeights>>,
 }
 
 /// `kind = "lqr"`.

@@ -688,8 +688,8 @@ fn sampled<const S: usize, P: Plant + ?Sized, C: Controller + ?Sized>(
     }
     let mut z = vec![0.0; nz];
     controller.init(0.0, &cfg.x0, &r, &mut z);
-    let mut ev = Eval::new(n, nz);
-    let mut ev_stage = Eval::new(n, nz);
+    let mut ev = Eval::new(n, nz).with_workspace_of(controller);
+    let mut ev_stage = Eval::new(n, nz).with_workspace_of(controller);
     let mut xbuf = vec![0.0; 4 * n];
     let mut ubuf = vec![0.0; n];
     let mut rk = Rk4::new(nz);
@@ -783,7 +783,7 @@ impl ContinuousWork {
         };
         ContinuousWork {
             rk: Rk4::new(4 * n + nz),
-            ev: Eval::new(n, nz),
+            ev: Eval::new(n, nz).with_workspace_of(controller),
             u: vec![0.0; n],
             u0: vec![0.0; n],
             memo: RefMemo::new(n),
@@ -985,7 +985,7 @@ fn continuous<const S: usize, P: OdePlant + ?Sized, C: Controller + ?Sized>(
         let (x, z) = wbuf.split_at_mut(nx);
         controller.init(0.0, x, &rbuf, z);
     }
-    let mut ev = Eval::new(n, wl - nx);
+    let mut ev = Eval::new(n, wl - nx).with_workspace_of(controller);
     let mut ubuf = vec![0.0; n];
     let limit = cfg.saturation.as_deref();
     let (w, u, r) = (&mut wbuf[..wl], &mut ubuf[..n], &mut rbuf[..n]);

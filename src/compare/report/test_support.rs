@@ -28,6 +28,10 @@ pub(super) fn set(specs: &[ControllerSpec], names: &[&str]) -> CompareSet {
                 ControllerSpec::ClassicalIsmc(_) => "ismc",
                 ControllerSpec::SuperTwisting(_) => "super_twisting",
                 ControllerSpec::OpenLoop(_) => "open_loop",
+                ControllerSpec::VectorIsmc(_) => "vector_ismc",
+                ControllerSpec::DecentralizedIsmc(_) => "decentralized_ismc",
+                ControllerSpec::MotorPd(_) => "motor_pd",
+                ControllerSpec::DecoupledLqr(_) => "decoupled_lqr",
             }
             .to_string(),
             spec: spec.clone(),

@@ -69,14 +69,14 @@ impl Verdict<'_> {
 pub(super) fn is_barrier(set: &CompareSet, r: &RunResult) -> bool {
     matches!(
         set.controllers[r.planned.controller].spec,
-        ControllerSpec::BarrierIsmc(_)
+        ControllerSpec::BarrierIsmc(_) | ControllerSpec::VectorIsmc(_)
     )
 }
 
 fn is_linear(set: &CompareSet, r: &RunResult) -> bool {
     matches!(
         set.controllers[r.planned.controller].spec,
-        ControllerSpec::Lqr(_) | ControllerSpec::PolePlacement(_)
+        ControllerSpec::Lqr(_) | ControllerSpec::PolePlacement(_) | ControllerSpec::DecoupledLqr(_)
     )
 }
 

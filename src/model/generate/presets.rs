@@ -117,14 +117,30 @@ fn srv02() -> ArmSpec {
     }
 }
 
+/// The SRV02 rotor's inertia as the chain's armature uses it, kg m²: ηg·Jm with Jm = 3.9e-7
+/// kg m² (Quanser, *SRV02 User Manual*, rotor moment of inertia) and ηg = 0.9, so that the
+/// armature Kg²·(ηg Jm) = 1.7199e-3 kg m² is the gearbox's reflected rotor inertia in Quanser's
+/// convention (Jeq = ηg Kg² Jm + the output side's), and the hub body keeps the rest of the
+/// paper's Jeq = 0.0018 kg m² (8.01e-5 kg m²).
+const CHAIN_ROTOR_INERTIA: f64 = 3.51e-7;
+/// The chain's hub body about its axis: Jeq − Kg²·ηg Jm = 0.0018 − 1.7199e-3 kg m².
+const CHAIN_HUB_INERTIA: f64 = 8.01e-5;
+
 /// N identical SRV02 stages: each stage alone (the others held) is exactly the paper's SRV02
 /// (the same lumped Jeq, Jarm, Ks, Beq and motor), so a controller tuned for the SRV02 applies
-/// stage by stage and only the coupling between stages is new. No stator masses: the SRV02
+/// stage by stage and only the coupling between stages is new. Its Jeq is split into the
+/// rotor's armature and the hub body ([`CHAIN_ROTOR_INERTIA`]), which for one stage on a fixed
+/// base is the same model and in a chain is the physical one. No stator masses: the SRV02
 /// servo itself weighs far more than its motor can lift, so a chain of real SRV02 units could
 /// not move in the vertical plane; the chain is a benchmark of the coupling, not a real robot.
 fn chain(n: usize, plane: Plane) -> ArmSpec {
     let mut stage = srv02_stage();
     stage.repeat = n;
+    // The rotor as an armature on the motor DoF, not inside the hub body: in a chain the hub
+    // body turns with the link before it, and a hub carrying the reflected rotor inertia would
+    // couple it to the links' motion Kg² too much. Jeq is split without changing it.
+    stage.motor.rotor_inertia = CHAIN_ROTOR_INERTIA;
+    stage.hub_inertia = CHAIN_HUB_INERTIA;
     let what = match plane {
         Plane::Horizontal => "Horizontal plane: gravity along the axes, no gravity torque.",
         Plane::Vertical => {
