@@ -11,21 +11,8 @@ use flexarm::model::{ArmDescription, ArmParams};
 use flexarm::plant::State;
 use flexarm::reference::RefSample;
 
-/// A small deterministic generator (SplitMix64) for seeded random states.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// Uniform in [−a, a].
-    fn sym(&mut self, a: f64) -> f64 {
-        a * (2.0 * self.next() - 1.0)
-    }
-}
+mod common;
+use common::Rng;
 
 fn reduced(preset: Preset) -> (ArmDescription, std::sync::Arc<ControlModel>) {
     let desc = preset.description().unwrap();
@@ -497,5 +484,43 @@ fn every_n_stage_law_stabilises_the_2dsfl_and_tracks() {
         if no_escape {
             assert_eq!(out.metrics.barrier_escapes, 0, "{name}: escapes");
         }
+    }
+}
+
+/// Motor PD's gravity compensation holds the arm where the reference puts it: on the 4-stage
+/// vertical chain at 50 seeded random poses yd (within ±20° per joint) with the motors at the
+/// law's own θd = yd − α0 + K⁻¹g(yd) and at rest, the law's inputs make the analytic chain
+/// plant's derivative zero (every acceleration below 1e-9 rad/s²: round-off of the RNEA the law
+/// uses against the plant's ABA, on gravity torques up to ~1 N m). A wrong sign or a missing
+/// stage in g(yd), or a θd off the static deflection, leaves accelerations of order 1–100 rad/s².
+#[test]
+fn motor_pd_gravity_compensation_holds_a_static_pose() {
+    use flexarm::control::MotorPd;
+    use flexarm::model::generate::Plane;
+    use flexarm::model::Disturbance;
+    use flexarm::plant::AnalyticChainPlant;
+    let desc = Preset::Chain { stages: 4, plane: Plane::Vertical }.description().unwrap();
+    let full = std::sync::Arc::new(ChainModel::new(&desc).unwrap());
+    let model = ControlModel::new(&full);
+    let law = MotorPd::tuned(model.clone(), &[0.0; 4]);
+    let mut plant = AnalyticChainPlant::new(full, vec![Disturbance::NONE; 4], 1).unwrap();
+    let mut rng = Rng(5);
+    let mut ev = Eval::for_controller(&law);
+    let mut dx = vec![0.0; 16];
+    for case in 0..50 {
+        let yd: Vec<f64> = (0..4).map(|_| rng.sym(20f64.to_radians())).collect();
+        let g = model.gravity_torques(&yd);
+        let mut x = vec![0.0; 16];
+        let r: Vec<RefSample> = yd.iter().map(|&y| RefSample { xd: y, ..Default::default() }).collect();
+        for j in 0..4 {
+            let s = model.stage(j);
+            x[4 * j] = yd[j];
+            x[4 * j + 2] = yd[j] - s.rest_angle + g[j] / s.stiffness;
+        }
+        law.eval(0.0, &x, &r, &[], &mut ev);
+        let u: Vec<f64> = ev.stages.iter().map(|s| s.u).collect();
+        plant.derivative(0.0, &x, &u, &mut dx);
+        let worst = dx.iter().skip(1).step_by(2).fold(0.0f64, |m, a| m.max(a.abs()));
+        assert!(worst < 1e-9, "case {case}: accelerations {dx:?}");
     }
 }

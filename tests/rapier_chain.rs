@@ -265,21 +265,8 @@ impl Chain {
     }
 }
 
-/// SplitMix64: a tiny seeded generator (deterministic, no dependency).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// Uniform in [−a, a].
-    fn sym(&mut self, a: f64) -> f64 {
-        a * (2.0 * self.next() - 1.0)
-    }
-}
+mod common;
+use common::Rng;
 
 /// The stage-major state x = [y1, ẏ1, θ1, θ̇1, …] of (q, v).
 fn state_of(q: &[f64], v: &[f64]) -> Vec<f64> {

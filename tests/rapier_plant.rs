@@ -306,21 +306,8 @@ fn closed_loop_paper_sine_on_rapier_stays_near_analytic() {
     assert!(dvm < 8.3e-4, "max|ΔVm| = {dvm:.3e} V (bound 8.3e-4 V)");
 }
 
-/// SplitMix64: a tiny seeded generator (deterministic, no dependency).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// Uniform in [−a, a].
-    fn sym(&mut self, a: f64) -> f64 {
-        a * (2.0 * self.next() - 1.0)
-    }
-}
+mod common;
+use common::Rng;
 
 /// A random state (angles ±π rad, rates ±10 rad/s), voltage (±10 V) and time (0–20 s).
 fn random_case(rng: &mut Rng) -> (State, f64, f64) {

@@ -172,3 +172,38 @@ impl Controller for DecoupledLqr {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::lqr::care_residual;
+    use crate::dynamics::{ChainModel, ControlModel};
+    use crate::model::generate::Preset;
+
+    /// Each joint's design on the 2DSFL keeps the single-stage LQR's algebraic checks: the CARE
+    /// residual in Quanser's coordinates is at round-off (relative 1e-12, as for `Lqr`), and
+    /// the closed loop A − B K of the joint's model in the plant's coordinates [y, ẏ, θ, θ̇] is
+    /// Hurwitz (every real part below −0.1 s⁻¹). K = K_q T is checked against the transformed
+    /// design: T (A − B K) T⁻¹ = A_q − B_q K_q to 1e-9 relative.
+    #[test]
+    fn each_stage_design_solves_its_riccati_equation_and_stabilises_its_model() {
+        let desc = Preset::Quanser2dsfl.description().unwrap();
+        let model = ControlModel::new(&ChainModel::new(&desc).unwrap());
+        let w: Vec<QuanserWeights> = (0..2).map(QuanserWeights::quanser).collect();
+        let law = DecoupledLqr::new(&model, &w, Feedforward::ModelInverse, &[0.0, 0.0]).unwrap();
+        let t = quanser_transform();
+        let t_inv = t.try_inverse().unwrap();
+        for (j, s) in law.stages().iter().enumerate() {
+            let (a, b) = linear::nominal_ab(&s.nominal);
+            let (aq, bq) = (t * a * t_inv, t * b);
+            let q = Matrix4::from_diagonal(&nalgebra::Vector4::from_column_slice(&s.weights.q));
+            let (_, rel) = care_residual(&aq, &bq, &q, s.weights.r, &s.design.p);
+            assert!(rel < 1e-12, "stage {}: relative residual {rel:e}", j + 1);
+            let acl = a - b * s.k;
+            let eig = linear::eigenvalues(&acl);
+            assert!(eig.iter().all(|l| l.re < -0.1), "stage {}: {eig:?}", j + 1);
+            let diff = t * acl * t_inv - (aq - bq * s.design.k);
+            assert!(diff.norm() < 1e-9 * aq.norm(), "stage {}: coordinates", j + 1);
+        }
+    }
+}

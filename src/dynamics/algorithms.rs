@@ -101,6 +101,19 @@ pub fn aba<'d>(
     aba_after_kinematics(model, data, v, tau)
 }
 
+/// Pass 1 of [`aba`]: every body's velocity v̂i = v̂(i−1) + ŝi q̇i and velocity-product
+/// acceleration ĉi = v̂i × ŝi q̇i, from the kinematics in `data` and v = q̇ (rad/s).
+#[inline]
+pub(crate) fn velocities(data: &mut ChainData, v: &[f64]) {
+    let mut vel = Motion::default();
+    for (w, &vi) in data.bodies.iter_mut().zip(v) {
+        let vj = w.s.scale(vi);
+        vel = vel.add(&vj);
+        w.vel = vel;
+        w.bias = vel.cross_motion(&vj);
+    }
+}
+
 /// [`aba`] on kinematics already computed by [`forward_kinematics`] for the same q.
 pub(crate) fn aba_after_kinematics<'d>(
     model: &ChainModel,
@@ -110,13 +123,7 @@ pub(crate) fn aba_after_kinematics<'d>(
 ) -> &'d [f64] {
     check_len(model, "v", v);
     check_len(model, "tau", tau);
-    let mut vel = Motion::default();
-    for (w, &vi) in data.bodies.iter_mut().zip(v) {
-        let vj = w.s.scale(vi);
-        vel = vel.add(&vj);
-        w.vel = vel;
-        w.bias = vel.cross_motion(&vj);
-    }
+    velocities(data, v);
     let mut child_ia = SymInertia::default();
     let mut child_pa = Force::default();
     let per_dof = model.armature.iter().zip(tau);

@@ -94,14 +94,7 @@ pub(crate) fn motor_torques_for_deflections(
             && stages.len() == n,
         "hybrid dynamics: lengths do not match the {n}-stage chain"
     );
-    // Velocities and velocity-product accelerations.
-    let mut vel = Motion::default();
-    for (w, &vi) in data.bodies.iter_mut().zip(v) {
-        let vj = w.s.scale(vi);
-        vel = vel.add(&vj);
-        w.vel = vel;
-        w.bias = vel.cross_motion(&vj);
-    }
+    super::algorithms::velocities(data, v);
     let rigid = |i: usize, data: &ChainData| {
         let (b, w) = (&model.bodies[i], &data.bodies[i]);
         let com = w.pos + w.rot * b.com;

@@ -68,7 +68,7 @@
 //! [`RapierPlant::advance`] allocates nothing (its workspaces are sized when the world is
 //! built), and neither does rapier's step: stock rapier 0.36.1 allocated 8 blocks per step (the
 //! mass matrix's LU among them), and the vendored copy (`vendor/README.md`) reuses that storage
-//! (zero per tick: `tests/alloc.rs`, `tests/alloc_rapier_chain.rs`) with bit-identical results
+//! (zero per tick, SRV02 and chains of N ≤ 32: `tests/alloc.rs`) with bit-identical results
 //! (`tests/rapier_patch.rs`).
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
