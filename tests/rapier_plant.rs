@@ -1,4 +1,4 @@
-//! The rapier multibody plant against the analytic 4-state model (issue 3). Each test names
+//! The rapier multibody plant against the analytic 4-state model. Each test names
 //! what it pins; every tolerance says where it comes from.
 
 use std::path::Path;
@@ -48,8 +48,8 @@ fn open_loop_errors(text: &str, h: f64) -> [f64; 3] {
 /// measured values + 20 %: the error is deterministic, so the margin only absorbs harmless
 /// changes (rapier's round-off order), while a wrong variant fails it (implicit spring:
 /// Δy = 7.7e-3°, explicit damping: 3.4e-2°), as does any modelling error (a torque off by
-/// 1 % moves y by ≫ 0.01° over the 10 rad the arm turns). 2.8 times tighter than the
-/// prototype's 0.014° at the same step (DESIGN §4).
+/// 1 % moves y by ≫ 0.01° over the 10 rad the arm turns). 2.8 times tighter than the 0.014°
+/// an earlier rapier prototype of this plant reached at the same step.
 #[test]
 fn open_loop_sine_agrees_with_analytic_within_measured_bound_at_1e_4() {
     let [dy, da, dt] = open_loop_errors(OPEN_LOOP, 1e-4);
@@ -65,7 +65,8 @@ fn open_loop_sine_agrees_with_analytic_within_measured_bound_at_1e_4() {
 }
 
 /// rapier's symplectic Euler is first order: from h = 1e-3 to 1e-4 s the max|Δy| and max|Δα|
-/// against the analytic model fall by 10 (accepted 10 ± 3, issue 3; measured 9.98 and 9.84 on
+/// against the analytic model fall by 10 (accepted 10 ± 3, the project's criterion for first
+/// order; measured 9.98 and 9.84 on
 /// `openloop_sine_tl.toml`, which also exercises the disturbance torque Jarm·TL on the link).
 #[test]
 fn open_loop_error_is_first_order_in_the_physics_step() {
@@ -122,7 +123,7 @@ fn mean_period(t: &[f64], a: &[f64]) -> (f64, usize) {
 }
 
 /// The default (explicit, symplectic) spring at h = 1e-4 s over 2 s (10 periods): the period
-/// matches 2π/ω to 0.5 % (issue 3; symplectic Euler's frequency error is (ωh)²/24 ≈ 5e-7 and
+/// matches 2π/ω to 0.5 % (the README's validation criterion; symplectic Euler's frequency error is (ωh)²/24 ≈ 5e-7 and
 /// the crossing interpolation error ~1e-6, so anything near 0.5 % is a modelling error: a 1 %
 /// inertia error already shifts T by 0.5 %). Energy never grows: symplectic Euler conserves a
 /// modified energy, so E_n oscillates within ±ωh/2 of E_0 (ωh = 3.3e-3) without drift; we check
@@ -438,7 +439,7 @@ fn rapier_runs_are_byte_identical() {
 }
 
 /// rapier puts bodies to sleep after about 0.5 s at rest, and a sleeping body ignores torques
-/// added without waking it (DESIGN §4). Sleeping is off: after 2 s at rest (Vm = 0), a 1 V
+/// added without waking it (a rapier 0.36 behaviour, `src/plant/rapier.rs`). Sleeping is off: after 2 s at rest (Vm = 0), a 1 V
 /// step moves the arm as the analytic model does (within rapier's first-order error at
 /// h = 1e-3 s: measured 3.1e-4 rad in y and 1.2e-4 rad in θ after 0.2 s, bound 5e-4 rad; a
 /// sleeping arm would stay at 0 while the analytic one turns 0.2 rad).
