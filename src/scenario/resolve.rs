@@ -304,6 +304,24 @@ fn resolve_timing(spec: &ScenarioSpec, c: &Check, arm: &ArmDescription) -> Resul
             ),
         )
     })?;
+    // Bounded work: refuse a run whose integration steps exceed the scenario's limit before it
+    // starts (a 1e-12 s period over 0.01 s would otherwise run 1e10 steps for hours).
+    let steps = ticks as f64 * t.substeps as f64;
+    if !(t.max_steps.is_finite() && t.max_steps >= 1.0) {
+        return Err(c.bad(
+            "timing.max_steps",
+            format!("{}: must be a finite number ≥ 1", t.max_steps),
+        ));
+    }
+    if steps > t.max_steps {
+        return Err(c.bad(
+            "timing.period_s",
+            format!(
+                "{:e} s over {} s with {} substep(s) is {steps:.3e} integration steps, above timing.max_steps = {:.3e} (the paper's 20 s run is 2e6): lengthen the period, shorten the run, or raise timing.max_steps",
+                t.period_s, t.duration_s, t.substeps, t.max_steps
+            ),
+        ));
+    }
     c.positive("output.record_every_s", spec.output.record_every_s, "s")?;
     let record_every = whole_multiple(spec.output.record_every_s, t.period_s)
         .filter(|&n| n >= 1)

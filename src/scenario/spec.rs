@@ -429,6 +429,11 @@ pub struct TimingSpec {
     /// Accept an integration step above the controller's RK4 stability limit. Default false:
     /// such a step is refused, because the SMD would diverge.
     pub allow_unstable_step: bool,
+    /// The most integration steps (ticks × substeps) a run may take; a longer run is refused
+    /// before it starts, with its count in the message. Default 2e8: 100 times the paper's 20 s
+    /// at 1e-5 s, about 20 s of the SRV02's sampled analytic loop or 12 minutes of a 2-stage
+    /// rapier chain on the project's machine.
+    pub max_steps: f64,
 }
 
 impl Default for TimingSpec {
@@ -440,6 +445,7 @@ impl Default for TimingSpec {
             controller_integrator: CtrlIntegrator::Euler,
             duration_s: 20.0,
             allow_unstable_step: false,
+            max_steps: 2e8,
         }
     }
 }
