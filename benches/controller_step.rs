@@ -84,10 +84,39 @@ fn bench_chain(c: &mut Criterion) {
         let model = ControlModel::new(&ChainModel::new(&desc).unwrap());
         let y0 = vec![0.0; n];
         let laws: Vec<(&str, Box<dyn Controller>)> = vec![
-            ("chain_vector_ismc", Box::new(VectorIsmc::new(model.clone(), vec![BarrierIsmcGains::default(); n]))),
-            ("chain_decentralized_ismc", Box::new(DecentralizedIsmc::new(&model, &vec![BarrierIsmcGains::default(); n], SmdStart::Zero, 0.999, &y0))),
-            ("chain_motor_pd", Box::new(MotorPd::tuned(model.clone(), &y0))),
-            ("chain_decoupled_lqr", Box::new(DecoupledLqr::new(&model, &(0..n).map(QuanserWeights::quanser).collect::<Vec<_>>(), Default::default(), &y0).unwrap())),
+            (
+                "chain_vector_ismc",
+                Box::new(VectorIsmc::new(
+                    model.clone(),
+                    vec![BarrierIsmcGains::default(); n],
+                )),
+            ),
+            (
+                "chain_decentralized_ismc",
+                Box::new(DecentralizedIsmc::new(
+                    &model,
+                    &vec![BarrierIsmcGains::default(); n],
+                    SmdStart::Zero,
+                    0.999,
+                    &y0,
+                )),
+            ),
+            (
+                "chain_motor_pd",
+                Box::new(MotorPd::tuned(model.clone(), &y0)),
+            ),
+            (
+                "chain_decoupled_lqr",
+                Box::new(
+                    DecoupledLqr::new(
+                        &model,
+                        &(0..n).map(QuanserWeights::quanser).collect::<Vec<_>>(),
+                        Default::default(),
+                        &y0,
+                    )
+                    .unwrap(),
+                ),
+            ),
         ];
         let refs: Vec<Reference> = (0..n)
             .map(|j| Reference::Sine {

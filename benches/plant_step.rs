@@ -127,9 +127,12 @@ fn bench_chain(c: &mut Criterion) {
     ] {
         let mut g = c.benchmark_group(group);
         for &n in sizes {
-            let mut p =
-                RapierPlant::new(&chain(n), &vec![Disturbance::NONE; n], RapierOptions::default())
-                    .unwrap();
+            let mut p = RapierPlant::new(
+                &chain(n),
+                &vec![Disturbance::NONE; n],
+                RapierOptions::default(),
+            )
+            .unwrap();
             p.set_full_pipeline(full);
             g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
                 chain_step_loop(b, &mut p)

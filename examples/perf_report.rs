@@ -158,20 +158,41 @@ fn main() {
             println!("| {n} | {} | {} | {:.1} |", fmt(*a), fmt(*r), r / a);
         }
         let fit = |pts: &[(f64, f64)]| {
-            let p: Vec<(f64, f64)> = pts.iter().filter(|(n, _)| *n >= 2.0).map(|(n, v)| (n.ln(), v.ln())).collect();
+            let p: Vec<(f64, f64)> = pts
+                .iter()
+                .filter(|(n, _)| *n >= 2.0)
+                .map(|(n, v)| (n.ln(), v.ln()))
+                .collect();
             let k = p.len() as f64;
-            let (mx, my) = (p.iter().map(|q| q.0).sum::<f64>() / k, p.iter().map(|q| q.1).sum::<f64>() / k);
+            let (mx, my) = (
+                p.iter().map(|q| q.0).sum::<f64>() / k,
+                p.iter().map(|q| q.1).sum::<f64>() / k,
+            );
             let sxy: f64 = p.iter().map(|q| (q.0 - mx) * (q.1 - my)).sum();
             let sxx: f64 = p.iter().map(|q| (q.0 - mx).powi(2)).sum();
             (p.len() >= 2).then(|| sxy / sxx)
         };
         println!("\n| ratio (one run) | measured | budget | |\n|---|---:|---:|---|");
-        line("analytic chain: fitted cost exponent over N = 2…32", fit(&ac), 1.2, false);
+        line(
+            "analytic chain: fitted cost exponent over N = 2…32",
+            fit(&ac),
+            1.2,
+            false,
+        );
         if let Some(e) = fit(&rc) {
             println!("| rapier chain: fitted cost exponent over N = 2…32 | {e:.3} | – | information: its dense mass matrix |");
         }
-        let at32 = ac.iter().zip(&rc).find(|((n, _), _)| *n == 32.0).map(|((_, a), (_, r))| r / a);
-        line("N = 32: rapier chain step / analytic chain RK4 step (same h)", at32, 25.0, true);
+        let at32 = ac
+            .iter()
+            .zip(&rc)
+            .find(|((n, _), _)| *n == 32.0)
+            .map(|((_, a), (_, r))| r / a);
+        line(
+            "N = 32: rapier chain step / analytic chain RK4 step (same h)",
+            at32,
+            25.0,
+            true,
+        );
         if let (Some((_, a1)), Some(four)) = (ac.first(), plant_a) {
             println!(
                 "| N = 1: analytic chain RK4 step / 4-state RK4 step | {:.2} | – | information: N = 1 runs the 4-state model wherever it is exact |",
@@ -181,25 +202,52 @@ fn main() {
         equal_accuracy(&get, &fmt);
         // The N-stage controllers: one update (evaluation + Euler step of its states) against
         // N, and the vector law against the analytic chain's RK4 step.
-        let laws = ["vector_ismc", "decentralized_ismc", "motor_pd", "decoupled_lqr"];
+        let laws = [
+            "vector_ismc",
+            "decentralized_ismc",
+            "motor_pd",
+            "decoupled_lqr",
+        ];
         let ctl = |law: &str| -> Vec<(f64, f64)> {
             [1usize, 2, 4, 8, 16, 32]
                 .iter()
-                .filter_map(|&n| get(&format!("controller_step/chain_{law}/{n}")).map(|v| (n as f64, v)))
+                .filter_map(|&n| {
+                    get(&format!("controller_step/chain_{law}/{n}")).map(|v| (n as f64, v))
+                })
                 .collect()
         };
         let cols: Vec<Vec<(f64, f64)>> = laws.iter().map(|l| ctl(l)).collect();
         if !cols[0].is_empty() {
             println!("\n| N | vector ISMC | decentralized ISMC | motor PD | decoupled LQR | vector ISMC / analytic chain RK4 step |\n|---:|---:|---:|---:|---:|---:|");
             for (i, (n, v)) in cols[0].iter().enumerate() {
-                let other: Vec<String> = cols[1..].iter().map(|c| c.get(i).map_or("–".into(), |p| fmt(p.1))).collect();
-                let ratio = ac.iter().find(|p| p.0 == *n).map_or("–".into(), |p| format!("{:.2}", v / p.1));
+                let other: Vec<String> = cols[1..]
+                    .iter()
+                    .map(|c| c.get(i).map_or("–".into(), |p| fmt(p.1)))
+                    .collect();
+                let ratio = ac
+                    .iter()
+                    .find(|p| p.0 == *n)
+                    .map_or("–".into(), |p| format!("{:.2}", v / p.1));
                 println!("| {n} | {} | {} | {ratio} |", fmt(*v), other.join(" | "));
             }
             println!("\n| ratio (one run) | measured | budget | |\n|---|---:|---:|---|");
-            line("vector ISMC update: fitted cost exponent over N = 2…32", fit(&cols[0]), 1.2, false);
-            let v32 = cols[0].iter().find(|p| p.0 == 32.0).zip(ac.iter().find(|p| p.0 == 32.0)).map(|(v, a)| v.1 / a.1);
-            line("N = 32: vector ISMC update / analytic chain RK4 step", v32, 3.0, false);
+            line(
+                "vector ISMC update: fitted cost exponent over N = 2…32",
+                fit(&cols[0]),
+                1.2,
+                false,
+            );
+            let v32 = cols[0]
+                .iter()
+                .find(|p| p.0 == 32.0)
+                .zip(ac.iter().find(|p| p.0 == 32.0))
+                .map(|(v, a)| v.1 / a.1);
+            line(
+                "N = 32: vector ISMC update / analytic chain RK4 step",
+                v32,
+                3.0,
+                false,
+            );
         }
     }
     for (c, id) in [
@@ -226,7 +274,8 @@ fn main() {
 /// analytic chain at h = 5e-5 s (RK4: converged far below these errors), for physics steps
 /// h = 50 ms / n. The tip angle is the last link's absolute angle Σ y_j.
 fn tip_errors(kind: PlantKind, steps_per_hold: &[u32]) -> Vec<(f64, f64)> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/nlink/openloop_chain4_vertical.toml");
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/nlink/openloop_chain4_vertical.toml");
     let base = Scenario::from_file(&path).expect("the shipped chain scenario");
     const HOLD: f64 = 5e-2;
     let run = |kind: PlantKind, n: u32| {
@@ -248,7 +297,11 @@ fn tip_errors(kind: PlantKind, steps_per_hold: &[u32]) -> Vec<(f64, f64)> {
         .iter()
         .map(|&n| {
             let tip = run(kind, n);
-            let e = tip.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            let e = tip
+                .iter()
+                .zip(&reference)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
             (HOLD / n as f64, e)
         })
         .collect()
@@ -276,13 +329,19 @@ fn equal_accuracy(get: &dyn Fn(&str) -> Option<f64>, fmt: &dyn Fn(f64) -> String
     println!("\nTip-angle error on the 4-stage vertical chain (5 s, inputs held every 50 ms) against the analytic chain at 5e-5 s:\n");
     println!("| h (s) | analytic chain, RK4 (rad) | | h (s) | rapier chain (rad) |\n|---:|---:|---|---:|---:|");
     for (a, r) in ra.iter().zip(&rr) {
-        println!("| {:.3e} | {:.3e} | | {:.3e} | {:.3e} |", a.0, a.1, r.0, r.1);
+        println!(
+            "| {:.3e} | {:.3e} | | {:.3e} | {:.3e} |",
+            a.0, a.1, r.0, r.1
+        );
     }
     let (Some(ha), Some(hr)) = (step_for(&ra, TARGET), step_for(&rr, TARGET)) else {
         println!("\n(the errors do not bracket {TARGET:e} rad: no equal-accuracy ratio)");
         return;
     };
-    let (Some(ca), Some(cr)) = (get("plant_step/analytic_chain/4"), get("plant_step/rapier_chain/4")) else {
+    let (Some(ca), Some(cr)) = (
+        get("plant_step/analytic_chain/4"),
+        get("plant_step/rapier_chain/4"),
+    ) else {
         return;
     };
     let (sa, sr) = (ca / ha, cr / hr);

@@ -137,7 +137,11 @@ pub fn markdown_table() -> String {
             g.single,
             g.name,
             g.doc,
-            if g.surfaces { "; empty for other controllers" } else { "" },
+            if g.surfaces {
+                "; empty for other controllers"
+            } else {
+                ""
+            },
             g.unit
         ));
     }
@@ -157,12 +161,19 @@ mod tests {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/OUTPUTS.md");
         let doc = std::fs::read_to_string(&path).unwrap();
         let (begin, end) = ("<!-- signals:begin -->\n", "<!-- signals:end -->");
-        let (a, b) = (doc.find(begin).unwrap() + begin.len(), doc.find(end).unwrap());
+        let (a, b) = (
+            doc.find(begin).unwrap() + begin.len(),
+            doc.find(end).unwrap(),
+        );
         let table = super::markdown_table();
         if std::env::var_os("FLEXARM_WRITE_DOCS").is_some() {
             std::fs::write(&path, format!("{}{table}{}", &doc[..a], &doc[b..])).unwrap();
             return;
         }
-        assert_eq!(&doc[a..b], table, "docs/OUTPUTS.md's table is stale: regenerate it");
+        assert_eq!(
+            &doc[a..b],
+            table,
+            "docs/OUTPUTS.md's table is stale: regenerate it"
+        );
     }
 }

@@ -206,7 +206,14 @@ fn analytic_chain_advance_allocates_nothing() {
 /// periods (the first step sizes rapier's solver buffers), from a state with rates `rate`
 /// (rad/s) on every joint; `full`: through rapier's whole pipeline
 /// (`RapierPlant::set_full_pipeline`).
-fn rapier_allocs(n: usize, opts: RapierOptions, dt: f64, rate: f64, advances: usize, full: bool) -> u64 {
+fn rapier_allocs(
+    n: usize,
+    opts: RapierOptions,
+    dt: f64,
+    rate: f64,
+    advances: usize,
+    full: bool,
+) -> u64 {
     let mut p = RapierPlant::new(&chain(n), &disturbed(n), opts).unwrap();
     p.set_full_pipeline(full);
     let x0: Vec<f64> = (0..n)
@@ -244,7 +251,10 @@ fn rapier_chain_advance_allocates_nothing() {
         for o in &variants {
             for full in [false, true] {
                 let a = rapier_allocs(n, o.clone(), 1e-4, 0.5, 100, full);
-                assert_eq!(a, 0, "N = {n}, {o:?}, full pipeline {full}: {a} allocations in 100 periods");
+                assert_eq!(
+                    a, 0,
+                    "N = {n}, {o:?}, full pipeline {full}: {a} allocations in 100 periods"
+                );
             }
         }
     }
@@ -258,7 +268,10 @@ fn rapier_chain_allocates_nothing_with_the_coriolis_guard_active() {
     for n in [1, 4, 32] {
         for full in [false, true] {
             let a = rapier_allocs(n, RapierOptions::default(), 1e-3, 5.0, 50, full);
-            assert_eq!(a, 0, "N = {n}, full pipeline {full}: {a} allocations in 50 periods");
+            assert_eq!(
+                a, 0,
+                "N = {n}, full pipeline {full}: {a} allocations in 50 periods"
+            );
         }
     }
 }
@@ -271,7 +284,10 @@ fn chain_closed_loop_allocates_nothing_per_tick() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("scenarios/nlink/openloop_chain4_vertical.toml");
     let base = Scenario::from_file(&path).unwrap();
-    for kind in [flexarm::scenario::PlantKind::Analytic, flexarm::scenario::PlantKind::Rapier] {
+    for kind in [
+        flexarm::scenario::PlantKind::Analytic,
+        flexarm::scenario::PlantKind::Rapier,
+    ] {
         let mut counts = vec![];
         for ticks in [1_000u64, 3_000] {
             let s = base
@@ -286,7 +302,10 @@ fn chain_closed_loop_allocates_nothing_per_tick() {
                     ));
                 })
                 .unwrap();
-            let cfg = SimConfig { ticks, ..s.sim.clone() };
+            let cfg = SimConfig {
+                ticks,
+                ..s.sim.clone()
+            };
             let ctrl = s.controller().unwrap();
             let mut plant = s.plant().unwrap();
             let mut tip = s.tip_kinematics().unwrap();
@@ -306,7 +325,10 @@ fn chain_closed_loop_allocates_nothing_per_tick() {
             assert!(out.stopped.is_none() && out.max_tip_error.is_some());
             counts.push(n);
         }
-        assert_eq!(counts[0], counts[1], "{kind:?}: allocations grew with the ticks: {counts:?}");
+        assert_eq!(
+            counts[0], counts[1],
+            "{kind:?}: allocations grew with the ticks: {counts:?}"
+        );
     }
 }
 
@@ -329,15 +351,29 @@ fn n_stage_controllers_allocate_nothing_per_tick() {
         let model = ControlModel::new(&full);
         let y0 = vec![0.0; n];
         let g = vec![BarrierIsmcGains::default(); n];
-        let mut laws: Vec<Box<dyn Controller>> = vec![Box::new(VectorIsmc::new(model.clone(), g.clone()))];
+        let mut laws: Vec<Box<dyn Controller>> =
+            vec![Box::new(VectorIsmc::new(model.clone(), g.clone()))];
         if !rapier {
-            laws.push(Box::new(DecentralizedIsmc::new(&model, &g, SmdStart::Zero, 0.999, &y0)));
+            laws.push(Box::new(DecentralizedIsmc::new(
+                &model,
+                &g,
+                SmdStart::Zero,
+                0.999,
+                &y0,
+            )));
             laws.push(Box::new(MotorPd::tuned(model.clone(), &y0)));
             let w: Vec<QuanserWeights> = (0..n).map(QuanserWeights::quanser).collect();
-            laws.push(Box::new(DecoupledLqr::new(&model, &w, Default::default(), &y0).unwrap()));
+            laws.push(Box::new(
+                DecoupledLqr::new(&model, &w, Default::default(), &y0).unwrap(),
+            ));
         }
         let refs: Vec<Reference> = (0..n)
-            .map(|_| Reference::Sine { amplitude: 0.05, freq_hz: 0.5, phase: 0.0, onset: 0.1 })
+            .map(|_| Reference::Sine {
+                amplitude: 0.05,
+                freq_hz: 0.5,
+                phase: 0.0,
+                onset: 0.1,
+            })
             .collect();
         for law in &laws {
             let mut counts = vec![];
@@ -355,17 +391,43 @@ fn n_stage_controllers_allocate_nothing_per_tick() {
                     x0: vec![0.0; 4 * n],
                 };
                 let mut plant: Box<dyn flexarm::plant::Plant> = if rapier {
-                    Box::new(RapierPlant::new(&desc, &vec![Disturbance::NONE; n], RapierOptions::default()).unwrap())
+                    Box::new(
+                        RapierPlant::new(
+                            &desc,
+                            &vec![Disturbance::NONE; n],
+                            RapierOptions::default(),
+                        )
+                        .unwrap(),
+                    )
                 } else {
-                    Box::new(AnalyticChainPlant::new(full.clone(), vec![Disturbance::NONE; n], 1).unwrap())
+                    Box::new(
+                        AnalyticChainPlant::new(full.clone(), vec![Disturbance::NONE; n], 1)
+                            .unwrap(),
+                    )
                 };
                 let (k, out) = count(|| {
-                    run_sampled(plant.as_mut(), law.as_ref(), Inputs::references(&refs), &cfg, &mut |_| {})
+                    run_sampled(
+                        plant.as_mut(),
+                        law.as_ref(),
+                        Inputs::references(&refs),
+                        &cfg,
+                        &mut |_| {},
+                    )
                 });
-                assert!(out.stopped.is_none(), "{} on N = {n}: {:?}", law.name(), out.stopped);
+                assert!(
+                    out.stopped.is_none(),
+                    "{} on N = {n}: {:?}",
+                    law.name(),
+                    out.stopped
+                );
                 counts.push(k);
             }
-            assert_eq!(counts[0], counts[1], "{} on N = {n} (rapier: {rapier}): allocations grew with the ticks: {counts:?}", law.name());
+            assert_eq!(
+                counts[0],
+                counts[1],
+                "{} on N = {n} (rapier: {rapier}): allocations grew with the ticks: {counts:?}",
+                law.name()
+            );
         }
     }
 }

@@ -7,8 +7,8 @@ use std::path::Path;
 
 use flexarm::control::{BarrierIsmcGains, ClassicalIsmcGains, PidGains, SmdStart, Switching};
 use flexarm::scenario::{
-    BarrierIsmcSpec, ClassicalIsmcSpec, ControllerSpec, LqrSpec, PidSpec, PolePlacementSpec,
-    PerStage, ReferenceSpec, Scenario, SuperTwistingSpec,
+    BarrierIsmcSpec, ClassicalIsmcSpec, ControllerSpec, LqrSpec, PerStage, PidSpec,
+    PolePlacementSpec, ReferenceSpec, Scenario, SuperTwistingSpec,
 };
 
 /// Every controller of the comparison, with its default gains.
@@ -193,12 +193,12 @@ fn pid_anti_windup_limits_overshoot_under_saturation() {
             tr.y.iter()
                 .map(|y| y.to_degrees() - 35.0)
                 .fold(f64::NEG_INFINITY, f64::max);
-        let late =
-            t.iter()
-                .zip(&tr.y)
-                .filter(|(t, _)| **t >= 4.0)
-                .map(|(_, y)| (y.to_degrees() - 35.0).abs())
-                .fold(0.0, f64::max);
+        let late = t
+            .iter()
+            .zip(&tr.y)
+            .filter(|(t, _)| **t >= 4.0)
+            .map(|(_, y)| (y.to_degrees() - 35.0).abs())
+            .fold(0.0, f64::max);
         let saturated =
             tr.u.iter().filter(|v| v.abs() >= 1.0 - 1e-12).count() as f64 / tr.u.len() as f64;
         (overshoot, late, saturated, out.metrics.max_abs_vm)

@@ -284,18 +284,45 @@ fn compare_takes_the_n_stage_set_file_as_its_argument() {
     let out = tmp("compare-nlink");
     let st = Command::new(env!("CARGO_BIN_EXE_flexarm"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["compare", "scenarios/compare/compare_nlink.toml", "--duration", "0.02", "--no-plots", "-q", "--out"])
+        .args([
+            "compare",
+            "scenarios/compare/compare_nlink.toml",
+            "--duration",
+            "0.02",
+            "--no-plots",
+            "-q",
+            "--out",
+        ])
         .arg(&out)
         .status()
         .unwrap();
     assert!(st.success(), "exit {st:?}");
     let dir = out.join("compare");
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
-    for label in ["vector_ismc_table2", "vector_ismc", "decentralized_ismc", "motor_pd", "decoupled_lqr"] {
-        assert!(report.contains(&format!("| {label} |")), "report lacks {label}");
-        assert!(dir.join("runs/track_sine_2dsfl-analytic").join(label).join("metrics.json").is_file(), "{label}");
+    for label in [
+        "vector_ismc_table2",
+        "vector_ismc",
+        "decentralized_ismc",
+        "motor_pd",
+        "decoupled_lqr",
+    ] {
+        assert!(
+            report.contains(&format!("| {label} |")),
+            "report lacks {label}"
+        );
+        assert!(
+            dir.join("runs/track_sine_2dsfl-analytic")
+                .join(label)
+                .join("metrics.json")
+                .is_file(),
+            "{label}"
+        );
     }
     let all = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
-    assert_eq!(all.lines().count(), 1 + 9 * 5, "one row per scenario and controller");
+    assert_eq!(
+        all.lines().count(),
+        1 + 9 * 5,
+        "one row per scenario and controller"
+    );
     assert!(!all.contains("NaN"));
 }

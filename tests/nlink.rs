@@ -40,7 +40,11 @@ fn recorded_inputs_replay_the_run_bit_for_bit() {
         let rows: Vec<Vec<f64>> = csv
             .lines()
             .skip(1)
-            .map(|l| l.split(',').map(|v| v.parse().unwrap_or(f64::NAN)).collect())
+            .map(|l| {
+                l.split(',')
+                    .map(|v| v.parse().unwrap_or(f64::NAN))
+                    .collect()
+            })
             .collect();
         let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
         let n = sc.n_stages();
@@ -48,12 +52,14 @@ fn recorded_inputs_replay_the_run_bit_for_bit() {
         let (u_cols, x_cols): (Vec<usize>, Vec<[usize; 4]>) = (
             (1..=n).map(|j| col(&format!("u_{j}"))).collect(),
             (1..=n)
-                .map(|j| {
-                    ["y", "y_dot", "theta", "theta_dot"].map(|s| col(&format!("{s}_{j}")))
-                })
+                .map(|j| ["y", "y_dot", "theta", "theta_dot"].map(|s| col(&format!("{s}_{j}"))))
                 .collect(),
         );
-        assert_eq!(rows.len() as u64, sc.sim.ticks + 1, "{name}: every tick recorded");
+        assert_eq!(
+            rows.len() as u64,
+            sc.sim.ticks + 1,
+            "{name}: every tick recorded"
+        );
         let mut plant = sc.plant().unwrap();
         plant.reset(&sc.sim.x0).unwrap();
         for k in 0..rows.len() {
@@ -77,22 +83,40 @@ fn recorded_inputs_replay_the_run_bit_for_bit() {
 #[test]
 fn a_chain_run_writes_per_stage_columns_metrics_and_figures() {
     let dir = scratch("outputs");
-    let sc = nlink("openloop_2dsfl").modified(|s| s.timing.duration_s = 0.5).unwrap();
+    let sc = nlink("openloop_2dsfl")
+        .modified(|s| s.timing.duration_s = 0.5)
+        .unwrap();
     let out = sc.run(&mut |_| {}).unwrap();
     let files = flexarm::report::write_run(&dir.join("r"), &sc, "analytic", &out, true).unwrap();
     let names: Vec<String> = files
         .iter()
         .map(|f| f.file_name().unwrap().to_string_lossy().into_owned())
         .collect();
-    for f in ["tracking.png", "deflection.png", "input.png", "tip_path.png", "trajectory.csv"] {
+    for f in [
+        "tracking.png",
+        "deflection.png",
+        "input.png",
+        "tip_path.png",
+        "trajectory.csv",
+    ] {
         assert!(names.iter().any(|n| n == f), "{f} missing from {names:?}");
     }
     let csv = std::fs::read_to_string(dir.join("r/trajectory.csv")).unwrap();
     let header = csv.lines().next().unwrap();
     let want: Vec<String> = std::iter::once("t".to_string())
         .chain((1..=2).flat_map(|j| {
-            ["xd", "y", "alpha", "theta", "y_dot", "theta_dot", "u", "s1", "s2"]
-                .map(|s| format!("{s}_{j}"))
+            [
+                "xd",
+                "y",
+                "alpha",
+                "theta",
+                "y_dot",
+                "theta_dot",
+                "u",
+                "s1",
+                "s2",
+            ]
+            .map(|s| format!("{s}_{j}"))
         }))
         .chain(["tip_x", "tip_y", "tip_z"].map(String::from))
         .collect();
@@ -101,10 +125,16 @@ fn a_chain_run_writes_per_stage_columns_metrics_and_figures() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("r/metrics.json")).unwrap())
             .unwrap();
     for key in ["max_abs_alpha_deg", "rms_e1_deg", "max_abs_vm"] {
-        let (a, b) = (m[format!("{key}_1")].as_f64().unwrap(), m[format!("{key}_2")].as_f64().unwrap());
+        let (a, b) = (
+            m[format!("{key}_1")].as_f64().unwrap(),
+            m[format!("{key}_2")].as_f64().unwrap(),
+        );
         assert_eq!(m[key].as_f64().unwrap(), a.max(b), "{key}");
     }
-    assert!(m.get("max_tip_position_error_mm").is_none(), "open loop has no reference");
+    assert!(
+        m.get("max_tip_position_error_mm").is_none(),
+        "open loop has no reference"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -113,7 +143,9 @@ fn a_chain_run_writes_per_stage_columns_metrics_and_figures() {
 /// to 1e-12 m (a few roundings of O(1) numbers).
 #[test]
 fn tip_columns_are_the_planar_kinematics() {
-    let sc = nlink("openloop_2dsfl").modified(|s| s.timing.duration_s = 1.0).unwrap();
+    let sc = nlink("openloop_2dsfl")
+        .modified(|s| s.timing.duration_s = 1.0)
+        .unwrap();
     let out = sc.run(&mut |_| {}).unwrap();
     let tr = &out.trajectory;
     let tip = tr.tip.as_ref().expect("a chain records its tip");

@@ -499,7 +499,12 @@ fn motor_pd_gravity_compensation_holds_a_static_pose() {
     use flexarm::model::generate::Plane;
     use flexarm::model::Disturbance;
     use flexarm::plant::AnalyticChainPlant;
-    let desc = Preset::Chain { stages: 4, plane: Plane::Vertical }.description().unwrap();
+    let desc = Preset::Chain {
+        stages: 4,
+        plane: Plane::Vertical,
+    }
+    .description()
+    .unwrap();
     let full = std::sync::Arc::new(ChainModel::new(&desc).unwrap());
     let model = ControlModel::new(&full);
     let law = MotorPd::tuned(model.clone(), &[0.0; 4]);
@@ -511,7 +516,13 @@ fn motor_pd_gravity_compensation_holds_a_static_pose() {
         let yd: Vec<f64> = (0..4).map(|_| rng.sym(20f64.to_radians())).collect();
         let g = model.gravity_torques(&yd);
         let mut x = vec![0.0; 16];
-        let r: Vec<RefSample> = yd.iter().map(|&y| RefSample { xd: y, ..Default::default() }).collect();
+        let r: Vec<RefSample> = yd
+            .iter()
+            .map(|&y| RefSample {
+                xd: y,
+                ..Default::default()
+            })
+            .collect();
         for j in 0..4 {
             let s = model.stage(j);
             x[4 * j] = yd[j];
@@ -520,7 +531,11 @@ fn motor_pd_gravity_compensation_holds_a_static_pose() {
         law.eval(0.0, &x, &r, &[], &mut ev);
         let u: Vec<f64> = ev.stages.iter().map(|s| s.u).collect();
         plant.derivative(0.0, &x, &u, &mut dx);
-        let worst = dx.iter().skip(1).step_by(2).fold(0.0f64, |m, a| m.max(a.abs()));
+        let worst = dx
+            .iter()
+            .skip(1)
+            .step_by(2)
+            .fold(0.0f64, |m, a| m.max(a.abs()));
         assert!(worst < 1e-9, "case {case}: accelerations {dx:?}");
     }
 }

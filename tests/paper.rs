@@ -82,13 +82,12 @@ fn sampled_loop_converges_to_continuous() {
                 .unwrap();
             let tr = s.run(&mut |_| {}).unwrap().trajectory;
             assert_eq!(tr.len(), cont.len());
-            let gap =
-                tr.stages[0]
-                    .y
-                    .iter()
-                    .zip(&cont.stages[0].y)
-                    .map(|(a, b)| (a - b).abs())
-                    .fold(0.0, f64::max);
+            let gap = tr.stages[0]
+                .y
+                .iter()
+                .zip(&cont.stages[0].y)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
             gaps.push(gap.to_degrees());
         }
         println!(
@@ -127,9 +126,7 @@ fn forced_barrier_escape_stops_with_its_time() {
         other => panic!("expected a barrier stop, got {other:?}"),
     }
     assert_eq!(out.metrics.barrier_escapes, 1);
-    assert!(out
-        .trajectory
-        .stages[0]
+    assert!(out.trajectory.stages[0]
         .u
         .iter()
         .chain(&out.trajectory.stages[0].s2)
@@ -225,7 +222,14 @@ impl Controller for Zero {
         0
     }
     fn init(&self, _: f64, _: &[f64], _: &[flexarm::reference::RefSample], _: &mut [f64]) {}
-    fn eval(&self, _: f64, _: &[f64], _: &[flexarm::reference::RefSample], _: &[f64], out: &mut Eval) {
+    fn eval(
+        &self,
+        _: f64,
+        _: &[f64],
+        _: &[flexarm::reference::RefSample],
+        _: &[f64],
+        out: &mut Eval,
+    ) {
         out.stages[0].u = 0.0;
     }
 }

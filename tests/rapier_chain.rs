@@ -816,7 +816,8 @@ fn direct_multibody_step_equals_full_pipeline_bit_for_bit() {
                         &(0..n)
                             .flat_map(|_| [0.1, rate, 0.05, 0.8 * rate])
                             .collect::<Vec<_>>(),
-                    ).unwrap();
+                    )
+                    .unwrap();
                     let mut xs = Vec::new();
                     for k in 0..500 {
                         let u: Vec<f64> =

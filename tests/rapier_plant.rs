@@ -390,8 +390,12 @@ fn one_step_response_is_exactly_semi_implicit_euler_of_the_analytic_model() {
     };
     let mut plant = RapierPlant::new(&desc, &[d], RapierOptions::default()).unwrap();
     let (jeq, jarm) = (
-        desc.stages[0].hub.inertia_about_axis(&desc.stages[0].motor_joint.axis),
-        desc.stages[0].link.inertia_about_axis(&desc.stages[0].flex_joint.axis),
+        desc.stages[0]
+            .hub
+            .inertia_about_axis(&desc.stages[0].motor_joint.axis),
+        desc.stages[0]
+            .link
+            .inertia_about_axis(&desc.stages[0].flex_joint.axis),
     );
     let dth = params.beq + desc.stages[0].motor.back_emf_damping();
     let dal = params.flex_damping;

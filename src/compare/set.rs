@@ -43,13 +43,21 @@ impl ControllerTable {
     fn parse(self, i: usize, source: &str) -> Result<(Option<String>, ControllerSpec)> {
         use serde::de::IntoDeserializer;
         let spec = ControllerSpec::deserialize(toml::Value::Table(self.fields).into_deserializer())
-            .map_err(|e| Error::scenario(source, &format!("controllers[{i}]"), e.message().trim().to_string()))?;
+            .map_err(|e| {
+                Error::scenario(
+                    source,
+                    &format!("controllers[{i}]"),
+                    e.message().trim().to_string(),
+                )
+            })?;
         if let Some(l) = &self.label {
             if l.is_empty() || l.contains(['/', '\\']) {
                 return Err(Error::scenario(
                     source,
                     &format!("controllers[{i}].label"),
-                    format!("'{l}': a label names output folders: give a non-empty name without '/'"),
+                    format!(
+                        "'{l}': a label names output folders: give a non-empty name without '/'"
+                    ),
                 ));
             }
         }

@@ -156,7 +156,10 @@ impl Controller for ClassicalIsmc {
             Switching::Sign => ("sign(s)", String::new()),
             Switching::BoundaryLayer => (
                 "sat(s/φ)",
-                format!(", φ1 = {}, φ2 = {} rad/s (= the barrier's ε)", g.phi1, g.phi2),
+                format!(
+                    ", φ1 = {}, φ2 = {} rad/s (= the barrier's ε)",
+                    g.phi1, g.phi2
+                ),
             ),
         };
         Description {

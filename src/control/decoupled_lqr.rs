@@ -203,7 +203,11 @@ mod tests {
             let eig = linear::eigenvalues(&acl);
             assert!(eig.iter().all(|l| l.re < -0.1), "stage {}: {eig:?}", j + 1);
             let diff = t * acl * t_inv - (aq - bq * s.design.k);
-            assert!(diff.norm() < 1e-9 * aq.norm(), "stage {}: coordinates", j + 1);
+            assert!(
+                diff.norm() < 1e-9 * aq.norm(),
+                "stage {}: coordinates",
+                j + 1
+            );
         }
     }
 }

@@ -244,7 +244,12 @@ mod tests {
                 &mut got,
             );
             let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1e-9);
-            assert!(close(got.stages[0].u, want.stages[0].u), "vm {} vs {}", got.stages[0].u, want.stages[0].u);
+            assert!(
+                close(got.stages[0].u, want.stages[0].u),
+                "vm {} vs {}",
+                got.stages[0].u,
+                want.stages[0].u
+            );
             for k in 0..4 {
                 assert!(
                     close(got.zdot[k], want.zdot[k]),

@@ -76,10 +76,7 @@ impl InputProfile {
                 amplitude,
                 frequency_hz,
                 phase_deg,
-            } => {
-                offset
-                    + amplitude * (2.0 * PI * frequency_hz * t + phase_deg.to_radians()).sin()
-            }
+            } => offset + amplitude * (2.0 * PI * frequency_hz * t + phase_deg.to_radians()).sin(),
             InputProfile::Chirp {
                 offset,
                 amplitude,

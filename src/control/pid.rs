@@ -230,7 +230,11 @@ mod tests {
         let free = crate::control::eval_single(&Pid::new(g, None, n), 0.0, &x, &r, &z);
         assert_eq!(free.zdot[I], g.kp / g.ti_s * 1.0);
         let sat = crate::control::eval_single(&Pid::new(g, Some(2.0), n), 0.0, &x, &r, &z);
-        assert!(sat.stages[0].u > 2.0, "v = {} exceeds the limit", sat.stages[0].u);
+        assert!(
+            sat.stages[0].u > 2.0,
+            "v = {} exceeds the limit",
+            sat.stages[0].u
+        );
         let want = g.kp / g.ti_s + (2.0 - sat.stages[0].u) / g.tt_s;
         assert!((sat.zdot[I] - want).abs() < 1e-12 && sat.zdot[I] < free.zdot[I]);
     }

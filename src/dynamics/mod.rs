@@ -22,22 +22,22 @@
 //! [`state_derivative`] convert. For N = 1 this is the SRV02's x = [y, ẏ, θ, θ̇].
 
 mod algorithms;
+mod control_model;
 mod data;
 mod forces;
 mod hybrid;
 mod model;
-mod control_model;
 pub mod spatial;
 
 pub(crate) use algorithms::aba_after_kinematics;
 pub use algorithms::{
     aba, crba, forward_kinematics, kinetic_energy, potential_energy, rnea, tip_position,
 };
+pub use control_model::{ControlData, ControlModel, ControlStage};
 pub use data::ChainData;
 pub use forces::generalized_forces;
 pub(crate) use forces::generalized_forces_with;
 pub use model::ChainModel;
-pub use control_model::{ControlData, ControlModel, ControlStage};
 
 /// The joint coordinates of the 4N state x = [yj, ẏj, θj, θ̇j] (stage-major, rad and rad/s):
 /// q(2j) = θj, q(2j+1) = αj = yj − θj, v(2j) = θ̇j, v(2j+1) = ẏj − θ̇j.

@@ -128,10 +128,10 @@ impl Metrics {
         if rest.is_empty() {
             return first.clone();
         }
-        let max = |f: &dyn Fn(&Metrics) -> f64| stages.iter().map(f).fold(f64::NEG_INFINITY, f64::max);
-        let max_opt = |f: &dyn Fn(&Metrics) -> Option<f64>| {
-            stages.iter().filter_map(f).reduce(f64::max)
-        };
+        let max =
+            |f: &dyn Fn(&Metrics) -> f64| stages.iter().map(f).fold(f64::NEG_INFINITY, f64::max);
+        let max_opt =
+            |f: &dyn Fn(&Metrics) -> Option<f64>| stages.iter().filter_map(f).reduce(f64::max);
         Metrics {
             config: first.config,
             max_abs_e1_deg: max(&|m| m.max_abs_e1_deg),

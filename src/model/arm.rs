@@ -122,7 +122,9 @@ impl MotorDesc {
     /// b = ηm ηg Kt Km Kg²/Rm for a voltage drive (the back-EMF), 0 for a current drive.
     pub fn back_emf_damping(&self) -> f64 {
         match self.drive {
-            Drive::Voltage => self.eta_m * self.eta_g * self.kt * self.km * self.kg * self.kg / self.rm,
+            Drive::Voltage => {
+                self.eta_m * self.eta_g * self.kt * self.km * self.kg * self.kg / self.rm
+            }
             Drive::Current => 0.0,
         }
     }

@@ -483,7 +483,9 @@ impl RapierPlant {
         }
         self.broken = self.build(x0).err().map(|e| e.to_string());
         match &self.broken {
-            Some(e) => Err(Error::Failed(format!("rapier plant could not be reset: {e}"))),
+            Some(e) => Err(Error::Failed(format!(
+                "rapier plant could not be reset: {e}"
+            ))),
             None => Ok(()),
         }
     }

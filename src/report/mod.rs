@@ -314,14 +314,20 @@ pub fn write_chain_plots(dir: &Path, title: &str, out: &RunOutput) -> Result<Vec
             "deflection.png",
             format!("{title}: deflections α_j"),
             per_stage(n, |j| {
-                Panel::time(&format!("stage {}: α (deg)", j + 1), vec![ser("α", t, &degs[j][2])])
+                Panel::time(
+                    &format!("stage {}: α (deg)", j + 1),
+                    vec![ser("α", t, &degs[j][2])],
+                )
             }),
         ),
         (
             "input.png",
             format!("{title}: inputs u_j (V, or A for a current drive)"),
             per_stage(n, |j| {
-                Panel::time(&format!("stage {}: u", j + 1), vec![ser("u", t, &tr.stages[j].u)])
+                Panel::time(
+                    &format!("stage {}: u", j + 1),
+                    vec![ser("u", t, &tr.stages[j].u)],
+                )
             }),
         ),
     ];
@@ -345,7 +351,9 @@ pub fn write_chain_plots(dir: &Path, title: &str, out: &RunOutput) -> Result<Vec
         let spread = |v: &[f64]| {
             let (lo, hi) = v
                 .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                });
             hi - lo
         };
         let mut axes = [0usize, 1, 2];

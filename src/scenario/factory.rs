@@ -4,8 +4,8 @@
 use super::spec::*;
 use super::Scenario;
 use crate::control::{
-    BarrierIsmc, BarrierIsmcGains, ClassicalIsmc, Controller, DecentralizedIsmc, DecoupledLqr,
-    Lqr, MotorPd, OpenLoop, Pid, PolePlacement, QuanserWeights, SuperTwisting, VectorIsmc,
+    BarrierIsmc, BarrierIsmcGains, ClassicalIsmc, Controller, DecentralizedIsmc, DecoupledLqr, Lqr,
+    MotorPd, OpenLoop, Pid, PolePlacement, QuanserWeights, SuperTwisting, VectorIsmc,
 };
 use crate::error::{Error, Result};
 use std::sync::Arc;
@@ -66,7 +66,8 @@ impl Scenario {
 
     /// The true arm: the URDF's, with every stage's stiffness scaled by the scenario.
     pub fn true_arm(&self) -> ArmDescription {
-        self.arm.with_stiffness_scale(self.spec.plant.stiffness_scale)
+        self.arm
+            .with_stiffness_scale(self.spec.plant.stiffness_scale)
     }
 
     /// The paper's 4-state plant with the true parameters (single-stage arms).
@@ -127,7 +128,10 @@ impl Scenario {
 /// The articulated-body model of the true arm, when a run needs it: the analytic plant of an
 /// arm the 4-state model does not describe, or the tip kinematics of a chain. Built (and its
 /// description checked) once at resolution.
-pub(super) fn chain_model(arm: &ArmDescription, spec: &ScenarioSpec) -> Result<Option<Arc<ChainModel>>> {
+pub(super) fn chain_model(
+    arm: &ArmDescription,
+    spec: &ScenarioSpec,
+) -> Result<Option<Arc<ChainModel>>> {
     let needed = arm.n_stages() > 1
         || (spec.plant.kind == PlantKind::Analytic
             && AnalyticModel::for_arm(arm) == AnalyticModel::Chain);
@@ -184,27 +188,28 @@ pub(super) fn controller(sc: &Scenario) -> Result<Box<dyn Controller>> {
             format!("{items} [[controller.{what}]] entries for a {n}-stage arm: give one per stage, or one [controller.{what}] for every stage"),
         )
     };
-    let ismc_gains = |g: &PerStage<BarrierIsmcGains>, clamp: f64| -> Result<Vec<BarrierIsmcGains>> {
-        let gains = g
-            .for_stages(n)
-            .ok_or_else(|| per_stage("gains", g.items().len()))?;
-        for (i, gi) in g.items() {
-            if let Some((name, v)) = gi.first_invalid() {
-                let at = i.map(|i| format!("[{i}]")).unwrap_or_default();
+    let ismc_gains =
+        |g: &PerStage<BarrierIsmcGains>, clamp: f64| -> Result<Vec<BarrierIsmcGains>> {
+            let gains = g
+                .for_stages(n)
+                .ok_or_else(|| per_stage("gains", g.items().len()))?;
+            for (i, gi) in g.items() {
+                if let Some((name, v)) = gi.first_invalid() {
+                    let at = i.map(|i| format!("[{i}]")).unwrap_or_default();
+                    return Err(bad(
+                        &format!("controller.gains{at}.{name}"),
+                        format!("{v}: must be a finite number > 0"),
+                    ));
+                }
+            }
+            if !(clamp > 0.0 && clamp < 1.0) {
                 return Err(bad(
-                    &format!("controller.gains{at}.{name}"),
-                    format!("{v}: must be a finite number > 0"),
+                    "controller.barrier_clamp",
+                    format!("{clamp}: must lie in (0, 1)"),
                 ));
             }
-        }
-        if !(clamp > 0.0 && clamp < 1.0) {
-            return Err(bad(
-                "controller.barrier_clamp",
-                format!("{clamp}: must lie in (0, 1)"),
-            ));
-        }
-        Ok(gains)
-    };
+            Ok(gains)
+        };
     Ok(match &sc.spec.controller {
         ControllerSpec::VectorIsmc(c) => {
             let gains = ismc_gains(&c.gains, c.barrier_clamp)?;
@@ -245,13 +250,15 @@ pub(super) fn controller(sc: &Scenario) -> Result<Box<dyn Controller>> {
                     .ok_or_else(|| per_stage("weights", w.items().len()))?,
             };
             Box::new(
-                DecoupledLqr::new(reduced()?.as_ref(), &weights, c.feedforward, &y0).map_err(|e| match e {
-                    Error::Failed(m) => Error::Failed(format!(
-                        "{}: controller.weights: the LQR design failed: {m}",
-                        sc.source
-                    )),
-                    e => bad("controller.weights", format!("{e}")),
-                })?,
+                DecoupledLqr::new(reduced()?.as_ref(), &weights, c.feedforward, &y0).map_err(
+                    |e| match e {
+                        Error::Failed(m) => Error::Failed(format!(
+                            "{}: controller.weights: the LQR design failed: {m}",
+                            sc.source
+                        )),
+                        e => bad("controller.weights", format!("{e}")),
+                    },
+                )?,
             )
         }
         ControllerSpec::BarrierIsmc(c) => {
@@ -269,13 +276,15 @@ pub(super) fn controller(sc: &Scenario) -> Result<Box<dyn Controller>> {
         }
         ControllerSpec::Lqr(c) => {
             let nominal = single("lqr")?;
-            Box::new(Lqr::new(c.weights, nominal, c.feedforward).map_err(|e| match e {
-                Error::Failed(m) => Error::Failed(format!(
-                    "{}: controller.weights: the LQR design failed: {m}",
-                    sc.source
-                )),
-                e => bad("controller.weights", format!("{e}")),
-            })?)
+            Box::new(
+                Lqr::new(c.weights, nominal, c.feedforward).map_err(|e| match e {
+                    Error::Failed(m) => Error::Failed(format!(
+                        "{}: controller.weights: the LQR design failed: {m}",
+                        sc.source
+                    )),
+                    e => bad("controller.weights", format!("{e}")),
+                })?,
+            )
         }
         ControllerSpec::PolePlacement(c) => {
             let nominal = single("pole_placement")?;
@@ -328,10 +337,16 @@ pub(super) fn controller(sc: &Scenario) -> Result<Box<dyn Controller>> {
                         ));
                     }
                     if name.ends_with("_hz") && v < 0.0 {
-                        return Err(bad(&format!("{field}.{name}"), format!("{v}: must be ≥ 0 (Hz)")));
+                        return Err(bad(
+                            &format!("{field}.{name}"),
+                            format!("{v}: must be ≥ 0 (Hz)"),
+                        ));
                     }
                     if name == "sweep_s" && v <= 0.0 {
-                        return Err(bad(&format!("{field}.{name}"), format!("{v}: must be > 0 (s)")));
+                        return Err(bad(
+                            &format!("{field}.{name}"),
+                            format!("{v}: must be > 0 (s)"),
+                        ));
                     }
                 }
             }
@@ -355,14 +370,18 @@ pub(super) fn run(sc: &Scenario, progress: &mut dyn FnMut(u64)) -> Result<RunOut
             AnalyticModel::FourState => {
                 let mut p = sc.analytic_plant();
                 match coupling {
-                    Coupling::Continuous => sim::run_continuous(&mut p, c, inputs, &sc.sim, progress),
+                    Coupling::Continuous => {
+                        sim::run_continuous(&mut p, c, inputs, &sc.sim, progress)
+                    }
                     Coupling::Sampled => sim::run_sampled(&mut p, c, inputs, &sc.sim, progress),
                 }
             }
             AnalyticModel::Chain => {
                 let mut p = sc.chain_plant()?;
                 match coupling {
-                    Coupling::Continuous => sim::run_continuous(&mut p, c, inputs, &sc.sim, progress),
+                    Coupling::Continuous => {
+                        sim::run_continuous(&mut p, c, inputs, &sc.sim, progress)
+                    }
                     Coupling::Sampled => sim::run_sampled(&mut p, c, inputs, &sc.sim, progress),
                 }
             }

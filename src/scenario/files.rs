@@ -8,7 +8,8 @@ use crate::error::{Error, Result};
 /// The default scenarios run by `flexarm` with no arguments (the paper's scenario I and II
 /// with well-posed references; `docs/CONTROLLER.md`), embedded in the binary
 /// (`crate::embedded`).
-pub const DEFAULT_SCENARIOS: [&str; 2] = ["scenarios/paper_sine.toml", "scenarios/paper_square.toml"];
+pub const DEFAULT_SCENARIOS: [&str; 2] =
+    ["scenarios/paper_sine.toml", "scenarios/paper_square.toml"];
 
 /// A TOML parse error of `text` (from `source`) as a scenario error naming the dotted key and
 /// the line where the parser stopped (`controller.gains.c1 (line 12)`), or the line alone when

@@ -55,8 +55,7 @@ impl Scenario {
         let mut spec = spec;
         let mut notes = Vec::new();
         let c = Check { source };
-        if spec.plant.kind != PlantKind::Analytic && spec.timing.coupling == Coupling::Continuous
-        {
+        if spec.plant.kind != PlantKind::Analytic && spec.timing.coupling == Coupling::Continuous {
             spec.timing.coupling = Coupling::Sampled;
             notes.push(format!(
                 "timing.coupling: continuous coupling exists only for the analytic plant; this {} run is sampled (zero-order hold) at the same period_s = {} s",
@@ -162,7 +161,10 @@ fn resolve_plant(plant: &mut PlantSpec, c: &Check, n: usize) -> Result<Vec<Distu
         if plant.disturbances.len() != n {
             return Err(c.bad(
                 "plant.disturbances",
-                format!("{} entries for a {n}-stage arm: give one per stage", plant.disturbances.len()),
+                format!(
+                    "{} entries for a {n}-stage arm: give one per stage",
+                    plant.disturbances.len()
+                ),
             ));
         }
         plant.disturbances.clone()
@@ -234,7 +236,10 @@ fn resolve_reference(r: &ReferenceSpec, c: &Check, field: &str) -> Result<Refere
         } => {
             c.finite(&f("amplitude_deg"), amplitude_deg)?;
             if !(frequency_hz.is_finite() && frequency_hz >= 0.0) {
-                return Err(c.bad(&f("frequency_hz"), format!("{frequency_hz}: must be ≥ 0 (Hz)")));
+                return Err(c.bad(
+                    &f("frequency_hz"),
+                    format!("{frequency_hz}: must be ≥ 0 (Hz)"),
+                ));
             }
             c.finite(&f("phase_deg"), phase_deg)?;
             if !(onset_s.is_finite() && onset_s >= 0.0) {

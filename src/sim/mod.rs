@@ -141,7 +141,9 @@ impl Trajectory {
     fn with_capacity(n_stages: usize, n: usize, tip: bool) -> Self {
         Trajectory {
             t: Vec::with_capacity(n),
-            stages: (0..n_stages).map(|_| StageTrace::with_capacity(n)).collect(),
+            stages: (0..n_stages)
+                .map(|_| StageTrace::with_capacity(n))
+                .collect(),
             tip: tip.then(|| std::array::from_fn(|_| Vec::with_capacity(n))),
         }
     }
@@ -628,12 +630,7 @@ impl<'a> Inputs<'a> {
     }
 }
 
-fn check_sizes(
-    plant: usize,
-    controller: usize,
-    refs: usize,
-    cfg: &SimConfig,
-) -> Result<(), Error> {
+fn check_sizes(plant: usize, controller: usize, refs: usize, cfg: &SimConfig) -> Result<(), Error> {
     let sat = cfg.saturation.as_ref().map_or(plant, |s| s.len());
     if controller != plant || refs != plant || cfg.x0.len() != 4 * plant || sat != plant {
         return Err(Error::Failed(format!(
@@ -680,8 +677,10 @@ fn sampled<const S: usize, P: Plant + ?Sized, C: Controller + ?Sized>(
     let nz = state_len::<S>(controller.n_states());
     let subs = cfg.substeps.max(1);
     let h = cfg.period / subs as f64;
-    let mut samplers: Vec<TickSampler> =
-        refs.iter().map(|r| TickSampler::new(r, cfg.period)).collect();
+    let mut samplers: Vec<TickSampler> = refs
+        .iter()
+        .map(|r| TickSampler::new(r, cfg.period))
+        .collect();
     let mut r = vec![RefSample::default(); n];
     for (s, ts) in r.iter_mut().zip(&mut samplers) {
         *s = ts.sample(0);
@@ -818,7 +817,17 @@ pub fn continuous_period<P: OdePlant + ?Sized, C: Controller + ?Sized>(
     work: &mut ContinuousWork,
 ) {
     if work.nx == 4 && work.nz == MAX_CTRL_STATES {
-        period_single(plant, controller, &references[0], cfg, t, w, first, check, work)
+        period_single(
+            plant,
+            controller,
+            &references[0],
+            cfg,
+            t,
+            w,
+            first,
+            check,
+            work,
+        )
     } else {
         period(plant, controller, references, cfg, t, w, first, check, work)
     }

@@ -253,7 +253,10 @@ impl Cases {
     /// Ticks of every run, for one progress bar over the whole validation.
     fn total_ticks(&self, opts: &ValidateOptions) -> u64 {
         let mut total = 0u64;
-        for (scs, steps) in [(&self.open, &self.open_steps), (&self.chains, &self.chain_steps)] {
+        for (scs, steps) in [
+            (&self.open, &self.open_steps),
+            (&self.chains, &self.chain_steps),
+        ] {
             for sc in scs {
                 for &h in steps {
                     total += 2 * (sc.spec.timing.duration_s / h).round() as u64;
@@ -277,8 +280,22 @@ impl Cases {
         );
         let mut done = 0u64;
         let mut rows = Vec::new();
-        self.open_loop(&self.open, &self.open_steps, "open", &pb, &mut done, &mut rows)?;
-        self.open_loop(&self.chains, &self.chain_steps, "chain", &pb, &mut done, &mut rows)?;
+        self.open_loop(
+            &self.open,
+            &self.open_steps,
+            "open",
+            &pb,
+            &mut done,
+            &mut rows,
+        )?;
+        self.open_loop(
+            &self.chains,
+            &self.chain_steps,
+            "chain",
+            &pb,
+            &mut done,
+            &mut rows,
+        )?;
         self.closed_loop(opts, &pb, &mut done, &mut rows)?;
         pb.finish_and_clear();
         Ok(rows)

@@ -8,7 +8,11 @@ pub(super) fn describe_references(r: &Option<PerStage<ReferenceSpec>>) -> String
     match r {
         None => "none".into(),
         Some(PerStage::One(r)) => describe_reference(r),
-        Some(PerStage::Each(v)) => v.iter().map(describe_reference).collect::<Vec<_>>().join("; "),
+        Some(PerStage::Each(v)) => v
+            .iter()
+            .map(describe_reference)
+            .collect::<Vec<_>>()
+            .join("; "),
     }
 }
 
