@@ -21,17 +21,21 @@ use flexarm::scenario::Scenario;
 
 const T: f64 = 1e-5;
 
-fn bench(c: &mut Criterion) {
-    let mut g = c.benchmark_group("controller_step");
-    let base = Scenario::embedded().remove(0);
-    // Seeded states near the reference: a deterministic LCG picks small offsets.
-    let mut seed = 0x2545F4914F6CDD1Du64;
-    let mut rnd = || {
+/// Seeded offsets in [−0.5, 0.5) from a deterministic LCG, for states near the reference.
+fn offsets(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
         seed = seed
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
         (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("controller_step");
+    let base = Scenario::embedded().remove(0);
+    // Seeded states near the reference: a deterministic LCG picks small offsets.
+    let mut rnd = offsets(0x2545F4914F6CDD1Du64);
     let samples: Vec<(f64, State)> = (0..1024)
         .map(|i| {
             let t = 1.0 + i as f64 * 1e-3;
@@ -126,13 +130,7 @@ fn bench_chain(c: &mut Criterion) {
                 onset: 1.0,
             })
             .collect();
-        let mut seed = 0x2545F4914F6CDD1Du64 ^ n as u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = offsets(0x2545F4914F6CDD1Du64 ^ n as u64);
         let samples: Vec<(f64, Vec<f64>, Vec<RefSample>)> = (0..256)
             .map(|i| {
                 let t = 1.0 + i as f64 * 1e-3;

@@ -4,9 +4,8 @@
 
 use super::barrier_ismc::{BarrierIsmc, BarrierIsmcGains, SmdStart};
 use super::vector_ismc::{describe_gains, describe_per_stage};
-use super::{Controller, Description, Eval};
+use super::{stage0, Controller, Description, Eval};
 use crate::dynamics::ControlModel;
-use crate::plant::State;
 use crate::reference::RefSample;
 
 /// Joint j runs paper Eqs. 14–46 ([`BarrierIsmc`]) on the state [yj, ẏj, θj, θ̇j] with the
@@ -58,11 +57,6 @@ impl DecentralizedIsmc {
     }
 }
 
-#[inline(always)]
-fn stage_state(x: &[f64]) -> State {
-    State::new(x[0], x[1], x[2], x[3])
-}
-
 impl Controller for DecentralizedIsmc {
     fn name(&self) -> &'static str {
         "decentralized_ismc"
@@ -100,7 +94,7 @@ impl Controller for DecentralizedIsmc {
             .zip(x.chunks_exact(4).zip(z.chunks_exact_mut(4)))
             .enumerate()
         {
-            zs.copy_from_slice(&c.init_states(&stage_state(xs), &r[j]));
+            zs.copy_from_slice(&c.init_states(&stage0(xs), &r[j]));
         }
     }
 
@@ -108,7 +102,7 @@ impl Controller for DecentralizedIsmc {
         for (j, c) in self.stages.iter().enumerate() {
             let k = 4 * j;
             out.stages[j] = c.eval_stage(
-                &stage_state(&x[k..k + 4]),
+                &stage0(&x[k..k + 4]),
                 &r[j],
                 &z[k..k + 4],
                 &mut out.zdot[k..k + 4],

@@ -7,11 +7,10 @@ use serde::{Deserialize, Serialize};
 use super::linear::{self, reference_state, Feedforward};
 use super::lqr::{care, CareSolution};
 use super::vector_ismc::describe_per_stage;
-use super::{Controller, Description, Eval};
+use super::{stage0, Controller, Description, Eval};
 use crate::dynamics::ControlModel;
 use crate::error::{Error, Result};
 use crate::model::Coefficients;
-use crate::plant::State;
 use crate::reference::RefSample;
 
 /// The weights of one joint's LQR, on Quanser's state order [θj, αj, θ̇j, α̇j] (rad, rad/s)
@@ -167,7 +166,7 @@ impl Controller for DecoupledLqr {
     fn eval(&self, _t: f64, x: &[f64], r: &[RefSample], _z: &[f64], out: &mut Eval) {
         for (j, s) in self.stages.iter().enumerate() {
             let (xr, uff) = reference_state(self.feedforward, &s.nominal, &r[j]);
-            let xs = State::new(x[4 * j], x[4 * j + 1], x[4 * j + 2], x[4 * j + 3]);
+            let xs = stage0(&x[4 * j..4 * j + 4]);
             out.stages[j].u = uff - (s.k * (xs - xr))[0];
         }
     }

@@ -5,7 +5,7 @@ use super::spec::*;
 use super::Scenario;
 use crate::control::{
     BarrierIsmc, BarrierIsmcGains, ClassicalIsmc, Controller, DecentralizedIsmc, DecoupledLqr, Lqr,
-    MotorPd, OpenLoop, Pid, PolePlacement, QuanserWeights, SuperTwisting, VectorIsmc,
+    MotorPd, MotorPdGains, OpenLoop, Pid, PolePlacement, QuanserWeights, SuperTwisting, VectorIsmc,
 };
 use crate::error::{Error, Result};
 use std::sync::Arc;
@@ -177,50 +177,61 @@ pub(super) fn controller(sc: &Scenario) -> Result<Box<dyn Controller>> {
         }
         Ok(sc.nominal_params().coefficients())
     };
-    // The N-stage laws: the nominal arm's reduced model and the initial link angles.
-    let reduced = || -> Result<std::sync::Arc<ControlModel>> {
+    let clamp_check = |clamp: f64| {
+        if clamp > 0.0 && clamp < 1.0 {
+            Ok(())
+        } else {
+            Err(bad(
+                "controller.barrier_clamp",
+                format!("{clamp}: must lie in (0, 1)"),
+            ))
+        }
+    };
+    // The N-stage laws: the nominal arm's model and the initial link angles.
+    let control_model = || -> Result<std::sync::Arc<ControlModel>> {
         Ok(ControlModel::new(&ChainModel::new(&sc.arm)?))
     };
     let y0: Vec<f64> = sc.sim.x0.chunks_exact(4).map(|s| s[0]).collect();
-    let per_stage = |what: &str, items: usize| {
-        bad(
-            &format!("controller.{what}"),
-            format!("{items} [[controller.{what}]] entries for a {n}-stage arm: give one per stage, or one [controller.{what}] for every stage"),
-        )
+    // One value per stage from `[controller.<what>]` or `[[controller.<what>]]`, each checked
+    // by `check` (a bad entry is named with its index: controller.gains[1].kp).
+    fn per_stage<T: Clone>(
+        g: &PerStage<T>,
+        n: usize,
+        what: &str,
+        check: impl Fn(&T) -> std::result::Result<(), (&'static str, String)>,
+        bad: &impl Fn(&str, String) -> Error,
+    ) -> Result<Vec<T>> {
+        let values = g.for_stages(n).ok_or_else(|| {
+            bad(
+                &format!("controller.{what}"),
+                format!("{} [[controller.{what}]] entries for a {n}-stage arm: give one per stage, or one [controller.{what}] for every stage", g.items().len()),
+            )
+        })?;
+        for (i, v) in g.items() {
+            if let Err((name, msg)) = check(v) {
+                let at = i.map(|i| format!("[{i}]")).unwrap_or_default();
+                return Err(bad(&format!("controller.{what}{at}.{name}"), msg));
+            }
+        }
+        Ok(values)
+    }
+    let ismc_check = |g: &BarrierIsmcGains| match g.first_invalid() {
+        Some((name, v)) => Err((name, format!("{v}: must be a finite number > 0"))),
+        None => Ok(()),
     };
-    let ismc_gains =
-        |g: &PerStage<BarrierIsmcGains>, clamp: f64| -> Result<Vec<BarrierIsmcGains>> {
-            let gains = g
-                .for_stages(n)
-                .ok_or_else(|| per_stage("gains", g.items().len()))?;
-            for (i, gi) in g.items() {
-                if let Some((name, v)) = gi.first_invalid() {
-                    let at = i.map(|i| format!("[{i}]")).unwrap_or_default();
-                    return Err(bad(
-                        &format!("controller.gains{at}.{name}"),
-                        format!("{v}: must be a finite number > 0"),
-                    ));
-                }
-            }
-            if !(clamp > 0.0 && clamp < 1.0) {
-                return Err(bad(
-                    "controller.barrier_clamp",
-                    format!("{clamp}: must lie in (0, 1)"),
-                ));
-            }
-            Ok(gains)
-        };
     Ok(match &sc.spec.controller {
         ControllerSpec::VectorIsmc(c) => {
-            let gains = ismc_gains(&c.gains, c.barrier_clamp)?;
-            let mut v = VectorIsmc::new(reduced()?, gains);
+            let gains = per_stage(&c.gains, n, "gains", ismc_check, &bad)?;
+            clamp_check(c.barrier_clamp)?;
+            let mut v = VectorIsmc::new(control_model()?, gains);
             v.barrier_clamp = c.barrier_clamp;
             Box::new(v)
         }
         ControllerSpec::DecentralizedIsmc(c) => {
-            let gains = ismc_gains(&c.gains, c.barrier_clamp)?;
+            let gains = per_stage(&c.gains, n, "gains", ismc_check, &bad)?;
+            clamp_check(c.barrier_clamp)?;
             Box::new(DecentralizedIsmc::new(
-                reduced()?.as_ref(),
+                control_model()?.as_ref(),
                 &gains,
                 c.smd_start,
                 c.barrier_clamp,
@@ -228,48 +239,32 @@ pub(super) fn controller(sc: &Scenario) -> Result<Box<dyn Controller>> {
             ))
         }
         ControllerSpec::MotorPd(c) => match &c.gains {
-            None => Box::new(MotorPd::tuned(reduced()?, &y0)),
+            None => Box::new(MotorPd::tuned(control_model()?, &y0)),
             Some(g) => {
-                let gains = g
-                    .for_stages(n)
-                    .ok_or_else(|| per_stage("gains", g.items().len()))?;
-                for (i, gi) in g.items() {
-                    if let Err((f, m)) = gi.validate() {
-                        let at = i.map(|i| format!("[{i}]")).unwrap_or_default();
-                        return Err(bad(&format!("controller.gains{at}.{f}"), m));
-                    }
-                }
-                Box::new(MotorPd::new(reduced()?, gains))
+                let gains = per_stage(g, n, "gains", MotorPdGains::validate, &bad)?;
+                Box::new(MotorPd::new(control_model()?, gains))
             }
         },
         ControllerSpec::DecoupledLqr(c) => {
             let weights = match &c.weights {
                 None => (0..n).map(QuanserWeights::quanser).collect(),
-                Some(w) => w
-                    .for_stages(n)
-                    .ok_or_else(|| per_stage("weights", w.items().len()))?,
+                Some(w) => per_stage(w, n, "weights", |_| Ok(()), &bad)?,
             };
             Box::new(
-                DecoupledLqr::new(reduced()?.as_ref(), &weights, c.feedforward, &y0).map_err(
-                    |e| match e {
+                DecoupledLqr::new(control_model()?.as_ref(), &weights, c.feedforward, &y0)
+                    .map_err(|e| match e {
                         Error::Failed(m) => Error::Failed(format!(
                             "{}: controller.weights: the LQR design failed: {m}",
                             sc.source
                         )),
                         e => bad("controller.weights", format!("{e}")),
-                    },
-                )?,
+                    })?,
             )
         }
         ControllerSpec::BarrierIsmc(c) => {
             let nominal = single("barrier_ismc")?;
             gain_error(c.gains.first_invalid())?;
-            if !(c.barrier_clamp > 0.0 && c.barrier_clamp < 1.0) {
-                return Err(bad(
-                    "controller.barrier_clamp",
-                    format!("{}: must lie in (0, 1)", c.barrier_clamp),
-                ));
-            }
+            clamp_check(c.barrier_clamp)?;
             let mut b = BarrierIsmc::new(c.gains, nominal, c.smd_start);
             b.barrier_clamp = c.barrier_clamp;
             Box::new(b)
