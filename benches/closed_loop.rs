@@ -4,6 +4,8 @@
 //! and `rapier_sampled` run the sampled loop with the discrete-time controller).
 //! `analytic_continuous_ode` times the continuous coupling's joint ODE alone (the law at every
 //! RK4 stage, no metrics, recording or checks): the "bare step" a continuous tick contains.
+//! `stiff_as_printed/<sine|square>/20s` times a whole 20 s run of the paper's loop as printed
+//! with the stiff integrator (`scenarios/paper_*_raw_stiff.toml`; budget: under a minute).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use flexarm::scenario::{PlantKind, Scenario};
@@ -78,6 +80,17 @@ fn bench(c: &mut Criterion) {
     g.bench_with_input(BenchmarkId::new("rapier_sampled", "1s"), &s, |b, s| {
         b.iter(|| s.run(&mut |_| {}).unwrap())
     });
+    g.finish();
+    let mut g = c.benchmark_group("stiff_as_printed");
+    g.sample_size(10);
+    for kind in ["sine", "square"] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("scenarios/paper_{kind}_raw_stiff.toml"));
+        let s = Scenario::from_file(&path).unwrap();
+        g.bench_with_input(BenchmarkId::new(kind, "20s"), &s, |b, s| {
+            b.iter(|| s.run(&mut |_| {}).unwrap())
+        });
+    }
     g.finish();
 }
 

@@ -9,14 +9,8 @@ use flexarm::scenario::Scenario;
 use flexarm::sim::{run_sampled, Coupling, Inputs, OnEscape};
 use flexarm::Error;
 
-fn scenario(name: &str) -> Scenario {
-    Scenario::from_file(
-        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("scenarios")
-            .join(format!("{name}.toml")),
-    )
-    .unwrap()
-}
+mod common;
+use common::scenario;
 
 fn headline(s: &Scenario) -> Vec<(&'static str, f64)> {
     let m = s.run(&mut |_| {}).unwrap().metrics;

@@ -312,6 +312,40 @@ impl Controller for BarrierIsmc {
         let rate = (self.gains.ko * self.gains.gamma_o).max(1.0 / self.gains.tau_o);
         Some(crate::numerics::RK4_REAL_STABILITY / rate)
     }
+
+    /// s1 = z1 + e2 and s2 = z2 + e4 (`docs/CONTROLLER.md` C5, C12).
+    fn surface_coordinates(&self) -> Vec<super::SurfaceCoordinate> {
+        vec![
+            super::SurfaceCoordinate {
+                state: Z1,
+                eps: self.gains.eps1,
+            },
+            super::SurfaceCoordinate {
+                state: Z2,
+                eps: self.gains.eps2,
+            },
+        ]
+    }
+
+    /// φ1 = e2 = ẏ − ẋd, φ2 = e4 = (ẏ − θ̇) − vo, as [`BarrierIsmc::eval_stage`] computes them.
+    #[inline]
+    fn surface_offset(&self, i: usize, x: &[f64], r: &[RefSample], z: &[f64]) -> f64 {
+        if i == 0 {
+            x[1] - r[0].xd_dot
+        } else {
+            (x[1] - x[3]) - z[VO]
+        }
+    }
+
+    /// φ̇1 = ÿ − ẍd, φ̇2 = (ÿ − θ̈) − v̇o.
+    #[inline]
+    fn surface_offset_rate(&self, i: usize, xdot: &[f64], r: &[RefSample], zdot: &[f64]) -> f64 {
+        if i == 0 {
+            xdot[1] - r[0].xd_ddot
+        } else {
+            (xdot[1] - xdot[3]) - zdot[VO]
+        }
+    }
 }
 
 #[cfg(test)]

@@ -180,6 +180,41 @@ pub trait Controller: Send + Sync {
     fn workspace(&self) -> Workspace {
         Workspace::default()
     }
+    /// The banded sliding variables an implicit integrator may take as coordinates in place of
+    /// the internal states that integrate them ([`SurfaceCoordinate`]). Default: none.
+    fn surface_coordinates(&self) -> Vec<SurfaceCoordinate> {
+        Vec::new()
+    }
+    /// φ_i of surface `i` of [`Controller::surface_coordinates`] at (x, r, z), computed with
+    /// the same operations as [`Controller::eval`] computes it (so that z_k = s − φ_i gives
+    /// back s to the last bits).
+    fn surface_offset(&self, _i: usize, _x: &[f64], _r: &[RefSample], _z: &[f64]) -> f64 {
+        0.0
+    }
+    /// dφ_i/dt along the motion, from the rates ẋ (the plant's) and ż (the law's).
+    fn surface_offset_rate(
+        &self,
+        _i: usize,
+        _xdot: &[f64],
+        _r: &[RefSample],
+        _zdot: &[f64],
+    ) -> f64 {
+        0.0
+    }
+}
+
+/// A sliding variable written as s = z_k + φ(x, r, z), with z_k one of the law's internal
+/// states and φ not depending on any such z_k (e.g. the barrier ISMC's s1 = z1 + e2,
+/// s2 = z2 + e4). The stiff integrator takes s itself as its coordinate in place of z_k: the law
+/// then reads s without the cancellation in z_k + φ (whose terms reach ±200 rad/s in the
+/// paper's voltage impulses while the gap ε − |s| is 1e-11), and the band |s| < ε, the domain of
+/// the barrier, is a bound on one coordinate (`docs/CONTROLLER.md` §9).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfaceCoordinate {
+    /// Index of z_k in the law's internal states.
+    pub state: usize,
+    /// The band ε (the variable's own unit).
+    pub eps: f64,
 }
 
 /// "defaults" or "changed from the defaults", for [`Description::tuning`].

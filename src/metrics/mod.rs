@@ -1,5 +1,8 @@
 //! Performance metrics, each defined once and accumulated at every controller tick (so a spike
 //! between recorded samples is not missed). Angles are reported in degrees, as in the paper.
+//! With the stiff integrator (`timing.integrator = "stiff"`) the samples are every recorded
+//! sample (the dense output at each `period_s`) and every accepted step's end, merged in time,
+//! and the integrals below run over those times (`docs/CONTROLLER.md` §9).
 //!
 //! Definitions, for tick samples (t_k, e1_k, α_k, Vm_k), k = 0..N, t_N = T_end:
 //! - `max_abs_e1_deg` = max_k |e1_k|; `max_abs_e1_deg_after_<a>s` the same over t_k ≥ a

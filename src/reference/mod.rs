@@ -246,6 +246,42 @@ impl Reference {
         }
     }
 
+    /// The first time after `t` at which xd, ẋd or ẍd jumps (the derivatives the control laws
+    /// use), if any: the raw square's switches k·P/2. An integrator with error control stops
+    /// there and restarts, instead of stepping across a jump. The prefiltered square is C³ and
+    /// the sines are smooth: none.
+    pub fn next_jump(&self, t: f64) -> Option<f64> {
+        match *self {
+            Reference::Square { period, .. } => {
+                let half = period / 2.0;
+                let k = (t.max(0.0) / half).floor() + 1.0;
+                Some(k * half)
+            }
+            _ => None,
+        }
+    }
+
+    /// The limit of xd and its derivatives as time approaches `t` from below: equal to
+    /// [`Reference::sample`] except at a jump ([`Reference::next_jump`]), where `sample` gives
+    /// the value after it. An integrator stepping up to a jump evaluates its last stage here.
+    pub fn sample_left(&self, t: f64) -> RefSample {
+        match *self {
+            Reference::Square { amplitude, period } if t > 0.0 => {
+                // The half period (t−, t] lies in: ⌈t/(P/2)⌉ − 1, even → +A.
+                let k = (t / (period / 2.0)).ceil() as i64 - 1;
+                RefSample {
+                    xd: if k.rem_euclid(2) == 0 {
+                        amplitude
+                    } else {
+                        -amplitude
+                    },
+                    ..Default::default()
+                }
+            }
+            _ => self.sample(t),
+        }
+    }
+
     /// xd and its derivatives at time `t` (s).
     pub fn sample(&self, t: f64) -> RefSample {
         match *self {
@@ -521,5 +557,36 @@ mod tests {
         assert_eq!(r.sample(5.0).xd, -0.61);
         assert_eq!(r.sample(10.0).xd, 0.61);
         assert_eq!(r.sample(7.0).xd_dot, 0.0);
+    }
+
+    /// The raw square's jumps are where its level changes: `next_jump` gives the next multiple
+    /// of P/2 strictly after t (also from a jump itself), and `sample_left` gives the level held
+    /// just before it, while `sample` gives the level after it; elsewhere the two agree, and the
+    /// smooth references have no jumps.
+    #[test]
+    fn square_jumps_and_left_limits() {
+        let sq = Reference::Square {
+            amplitude: 1.0,
+            period: 10.0,
+        };
+        assert_eq!(sq.next_jump(0.0), Some(5.0));
+        assert_eq!(sq.next_jump(4.9), Some(5.0));
+        assert_eq!(sq.next_jump(5.0), Some(10.0));
+        assert_eq!(sq.next_jump(12.0), Some(15.0));
+        for (t, left, right) in [(5.0, 1.0, -1.0), (10.0, -1.0, 1.0), (15.0, 1.0, -1.0)] {
+            assert_eq!(sq.sample_left(t).xd, left, "left limit at {t}");
+            assert_eq!(sq.sample(t).xd, right, "value at {t}");
+        }
+        for t in [0.1, 2.5, 7.3, 12.0] {
+            assert_eq!(sq.sample_left(t), sq.sample(t), "t = {t}");
+        }
+        let sine = Reference::Sine {
+            amplitude: 1.0,
+            freq_hz: 0.1,
+            phase: 0.0,
+            onset: 0.0,
+        };
+        assert_eq!(sine.next_jump(1.0), None);
+        assert_eq!(sine.sample_left(1.0), sine.sample(1.0));
     }
 }

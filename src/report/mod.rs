@@ -110,6 +110,18 @@ pub fn metrics_json(scenario: &Scenario, plant: &str, out: &RunOutput) -> String
     for (k, v) in Metrics::run_entries(&out.metrics, &out.stage_metrics, out.max_tip_error) {
         map.insert(k, v);
     }
+    if let Some(log) = &out.solver {
+        let (hmin, hmax) = log.step_range();
+        let st = &log.stats;
+        map.insert("stiff_steps_accepted".into(), st.accepted.into());
+        map.insert(
+            "stiff_steps_rejected".into(),
+            (st.rejected + st.newton_failures).into(),
+        );
+        map.insert("stiff_min_step_s".into(), hmin.into());
+        map.insert("stiff_max_step_s".into(), hmax.into());
+        map.insert("stiff_f_evals".into(), st.f_evals.into());
+    }
     serde_json::to_string_pretty(&serde_json::Value::Object(map)).expect("JSON map serialises")
         + "\n"
 }
@@ -156,6 +168,9 @@ pub fn write_run(
             trajectory_csv(&out.trajectory, out.bands.is_some()),
         )?;
         put("metrics.json", metrics_json(scenario, plant, out))?;
+        if let Some(log) = &out.solver {
+            put("steps.csv", crate::sim::stiff::steps_csv(log))?;
+        }
         if plots && !out.trajectory.is_empty() {
             let title = format!("{} ({plant})", scenario.spec.name);
             let files = if out.trajectory.stages.len() == 1 {

@@ -157,6 +157,21 @@ fn data_range(panel: &Panel) -> ((f64, f64), (f64, f64)) {
     ((x0, x1), (y0, y1))
 }
 
+/// A log axis' tick label: a power of ten as `1e-5` (plain from 0.01 to 1000), anything else
+/// with three significant digits.
+fn log_tick(v: &f64) -> String {
+    let e = v.log10().round();
+    if (v / 10f64.powf(e) - 1.0).abs() < 1e-6 {
+        if (-2.0..=3.0).contains(&e) {
+            format!("{}", 10f64.powf(e))
+        } else {
+            format!("1e{e}")
+        }
+    } else {
+        format!("{v:.2e}")
+    }
+}
+
 fn draw_panel(
     area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
     panel: &Panel,
@@ -171,14 +186,17 @@ fn draw_panel(
     macro_rules! finish {
         ($chart:expr) => {{
             let mut chart = $chart;
-            chart
-                .configure_mesh()
-                .x_desc(panel.x_label.as_str())
+            let mut mesh = chart.configure_mesh();
+            mesh.x_desc(panel.x_label.as_str())
                 .y_desc(panel.y_label.as_str())
                 .label_style(label_style)
                 .axis_desc_style((FONT, 17))
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw()?;
+                .light_line_style(RGBColor(235, 235, 235));
+            if panel.log_log {
+                mesh.x_label_formatter(&log_tick)
+                    .y_label_formatter(&log_tick);
+            }
+            mesh.draw()?;
             for h in &panel.hlines {
                 let style = ShapeStyle {
                     color: RGBColor(120, 120, 120).to_rgba(),

@@ -365,6 +365,11 @@ pub(super) fn run(sc: &Scenario, progress: &mut dyn FnMut(u64)) -> Result<RunOut
             AnalyticModel::FourState => {
                 let mut p = sc.analytic_plant();
                 match coupling {
+                    Coupling::Continuous if sc.stiff().is_some() => {
+                        let st = sc.stiff().expect("checked");
+                        let max = sc.spec.timing.max_steps as u64;
+                        sim::run_stiff(&mut p, c, inputs, &sc.sim, &st, max, progress)
+                    }
                     Coupling::Continuous => {
                         sim::run_continuous(&mut p, c, inputs, &sc.sim, progress)
                     }
@@ -374,6 +379,11 @@ pub(super) fn run(sc: &Scenario, progress: &mut dyn FnMut(u64)) -> Result<RunOut
             AnalyticModel::Chain => {
                 let mut p = sc.chain_plant()?;
                 match coupling {
+                    Coupling::Continuous if sc.stiff().is_some() => {
+                        let st = sc.stiff().expect("checked");
+                        let max = sc.spec.timing.max_steps as u64;
+                        sim::run_stiff(&mut p, c, inputs, &sc.sim, &st, max, progress)
+                    }
                     Coupling::Continuous => {
                         sim::run_continuous(&mut p, c, inputs, &sc.sim, progress)
                     }

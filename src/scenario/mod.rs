@@ -166,6 +166,17 @@ impl Scenario {
         }
     }
 
+    /// The stiff integrator's settings, when `timing.integrator = "stiff"` (resolution has
+    /// filled its tolerances).
+    pub fn stiff(&self) -> Option<crate::sim::StiffConfig> {
+        let t = &self.spec.timing;
+        (t.integrator == Integrator::Stiff).then(|| crate::sim::StiffConfig {
+            rtol: t.rtol.unwrap_or(STIFF_RTOL),
+            atol: t.atol.unwrap_or(STIFF_ATOL),
+            max_step: t.max_step_s.unwrap_or(STIFF_MAX_STEP),
+        })
+    }
+
     /// The resolved scenario as TOML, every default written out.
     pub fn resolved_toml(&self) -> String {
         let body = toml::to_string(&self.spec).expect("a scenario spec serialises");

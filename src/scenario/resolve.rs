@@ -55,6 +55,7 @@ impl Scenario {
         let mut spec = spec;
         let mut notes = Vec::new();
         let c = Check { source };
+        resolve_integrator(&mut spec, &c, &mut notes)?;
         if spec.plant.kind != PlantKind::Analytic && spec.timing.coupling == Coupling::Continuous {
             spec.timing.coupling = Coupling::Sampled;
             notes.push(format!(
@@ -97,6 +98,74 @@ impl Scenario {
         factory::check_plant(&scenario)?;
         Ok(scenario)
     }
+}
+
+/// The period a stiff scenario falls back to on a plant without the continuous coupling, s.
+const STIFF_FALLBACK_PERIOD: f64 = 1e-5;
+
+/// `timing.integrator` and its tolerances: the stiff integrator couples the analytic plant
+/// continuously (a rapier run falls back to RK4, noted); its tolerances get their defaults
+/// written out and are refused without it.
+fn resolve_integrator(spec: &mut ScenarioSpec, c: &Check, notes: &mut Vec<String>) -> Result<()> {
+    let t = &mut spec.timing;
+    if t.integrator == Integrator::Stiff && t.coupling == Coupling::Sampled {
+        return Err(c.bad(
+            "timing.integrator",
+            "\"stiff\" integrates the continuous coupling: set timing.coupling = \"continuous\", or drop timing.integrator for the sampled loop".into(),
+        ));
+    }
+    if t.integrator == Integrator::Stiff && spec.plant.kind != PlantKind::Analytic {
+        t.integrator = Integrator::Rk4;
+        t.rtol = None;
+        t.atol = None;
+        t.max_step_s = None;
+        // A stiff scenario's period_s is only its recording grid: sample at most at the
+        // paper's 1e-5 s, within the law's explicit stability limit.
+        let period = t.period_s.min(STIFF_FALLBACK_PERIOD);
+        let note = if period < t.period_s {
+            format!(", sampled at {period:e} s (the stiff file's period_s = {} s is only its recording grid)", t.period_s)
+        } else {
+            String::new()
+        };
+        t.period_s = period;
+        notes.push(format!(
+            "timing.integrator: the stiff integrator couples the analytic plant only; this {} run uses the sampled loop{note}",
+            spec.plant.kind.name()
+        ));
+        return Ok(());
+    }
+    if t.integrator == Integrator::Rk4 {
+        for (field, v) in [
+            ("timing.rtol", t.rtol),
+            ("timing.atol", t.atol),
+            ("timing.max_step_s", t.max_step_s),
+        ] {
+            if v.is_some() {
+                return Err(c.bad(
+                    field,
+                    "applies only to timing.integrator = \"stiff\"; remove it or set the integrator".into(),
+                ));
+            }
+        }
+        return Ok(());
+    }
+    let rtol = *t.rtol.get_or_insert(STIFF_RTOL);
+    let atol = *t.atol.get_or_insert(STIFF_ATOL);
+    let max_step = *t.max_step_s.get_or_insert(STIFF_MAX_STEP);
+    if !(rtol.is_finite() && (1e-14..=1e-2).contains(&rtol)) {
+        return Err(c.bad(
+            "timing.rtol",
+            format!("{rtol}: must be in [1e-14, 1e-2] (below 1e-14 the error test asks for more than f64 holds)"),
+        ));
+    }
+    if !(atol.is_finite() && atol > 0.0) {
+        return Err(c.bad(
+            "timing.atol",
+            format!("{atol}: must be a finite number > 0"),
+        ));
+    }
+    c.positive("timing.max_step_s", max_step, "s")?;
+    Ok(())
 }
 
 /// `plant.urdf`: the embedded SRV02 or a file relative to the scenario's folder (made absolute
@@ -403,6 +472,10 @@ fn resolve_timing(spec: &ScenarioSpec, c: &Check, arm: &ArmDescription) -> Resul
 fn check_controller(sc: &Scenario, c: &Check) -> Result<()> {
     let ctrl = factory::controller(sc)?;
     let t = &sc.spec.timing;
+    if t.integrator == Integrator::Stiff {
+        // Implicit and L-stable: no step limit from the controller's fast modes.
+        return Ok(());
+    }
     // RK4's real-axis stability limit is 2.785/|λ|, forward Euler's 2/|λ| (the continuous
     // coupling always uses RK4; `controller_integrator` applies to the sampled one).
     let euler = t.coupling == Coupling::Sampled && t.controller_integrator == CtrlIntegrator::Euler;

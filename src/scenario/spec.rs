@@ -434,7 +434,44 @@ pub struct TimingSpec {
     /// at 1e-5 s, about 20 s of the SRV02's sampled analytic loop or 12 minutes of a 2-stage
     /// rapier chain on the project's machine.
     pub max_steps: f64,
+    /// Continuous coupling only: `rk4` (default: classical RK4 at period_s / substeps, the
+    /// step the paper's SMD needs) or `stiff` (Radau IIA of order 5 with error control,
+    /// `docs/CONTROLLER.md` §9: its own steps, small only where the solution is fast; period_s
+    /// is then the recording and metric grid, not a step). Written only when `stiff`.
+    #[serde(skip_serializing_if = "Integrator::is_rk4")]
+    pub integrator: Integrator,
+    /// `stiff` only: relative tolerance of the local error. Default 1e-8.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rtol: Option<f64>,
+    /// `stiff` only: absolute tolerance, in each state's SI unit (rad, rad/s, and the
+    /// controller states' own). Default 1e-10.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub atol: Option<f64>,
+    /// `stiff` only: the largest step, s. Default 1e-2 (a tenth of the SRV02's closed-loop
+    /// time constants, so no step hides a transient between its stages).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_step_s: Option<f64>,
 }
+
+/// The continuous coupling's integrator ([`TimingSpec::integrator`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    #[default]
+    Rk4,
+    Stiff,
+}
+
+impl Integrator {
+    fn is_rk4(&self) -> bool {
+        *self == Integrator::Rk4
+    }
+}
+
+/// Defaults of the stiff integrator's tolerances ([`TimingSpec`]).
+pub const STIFF_RTOL: f64 = 1e-8;
+pub const STIFF_ATOL: f64 = 1e-10;
+pub const STIFF_MAX_STEP: f64 = 1e-2;
 
 impl Default for TimingSpec {
     fn default() -> Self {
@@ -446,6 +483,10 @@ impl Default for TimingSpec {
             duration_s: 20.0,
             allow_unstable_step: false,
             max_steps: 2e8,
+            integrator: Integrator::Rk4,
+            rtol: None,
+            atol: None,
+            max_step_s: None,
         }
     }
 }

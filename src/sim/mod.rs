@@ -27,6 +27,9 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod stiff;
+pub use stiff::{run_stiff, SolverLog, StiffConfig};
+
 use crate::control::{Controller, Eval, StageEval, MAX_CTRL_STATES};
 use crate::error::Error;
 use crate::metrics::{Metrics, MetricsAcc, MetricsConfig};
@@ -176,6 +179,8 @@ pub struct RunOutput {
     pub bands: Option<Vec<[f64; 2]>>,
     /// The first barrier escape, if any.
     pub first_escape: Option<EscapeInfo>,
+    /// The stiff integrator's step log, for runs with `timing.integrator = "stiff"`.
+    pub solver: Option<SolverLog>,
     /// The controller's name ([`Controller::name`]).
     pub controller: &'static str,
     /// The controller's law and tuning ([`Controller::describe`]), for reports.
@@ -194,6 +199,7 @@ impl RunOutput {
             stopped,
             bands: None,
             first_escape: None,
+            solver: None,
             controller: "",
             description: Default::default(),
         }
@@ -472,6 +478,26 @@ impl<'t, const S: usize> Books<'t, S> {
         u: &[f64],
         ev: &Eval,
     ) {
+        self.push_metrics(t, r, x, u, ev);
+        // Recorded at k = 0, record_every, 2·record_every, … and at the last tick.
+        if self.until_record == 0 || k == cfg.ticks {
+            self.record(t, r, x, u, ev);
+            self.until_record = cfg.record_every.max(1);
+        }
+        self.until_record -= 1;
+    }
+
+    /// A recorded sample of the stiff integrator's loop: checked for escapes, fed to the
+    /// metrics and recorded.
+    fn record_sample(&mut self, t: f64, r: &[RefSample], x: &[f64], u: &[f64], ev: &Eval) {
+        self.check(t, ev);
+        self.push_metrics(t, r, x, u, ev);
+        self.record(t, r, x, u, ev);
+    }
+
+    /// Feeds one sample to the metrics (and the tip error), without recording it.
+    #[inline(always)]
+    fn push_metrics(&mut self, t: f64, r: &[RefSample], x: &[f64], u: &[f64], ev: &Eval) {
         let n = self.n();
         let (acc, ib, es) = (&mut self.acc[..n], &self.inv_bands[..n], &ev.stages[..n]);
         let (r, x, u) = (&r[..n], &x[..4 * n], &u[..n]);
@@ -483,12 +509,6 @@ impl<'t, const S: usize> Books<'t, S> {
         if self.tip_error {
             self.tip_tick(r, x);
         }
-        // Recorded at k = 0, record_every, 2·record_every, … and at the last tick.
-        if self.until_record == 0 || k == cfg.ticks {
-            self.record(t, r, x, u, ev);
-            self.until_record = cfg.record_every.max(1);
-        }
-        self.until_record -= 1;
     }
 
     /// The tip-position error at this tick: |tip(x) − tip(x_ref)|, x_ref = [xd, 0, xd, 0] per
@@ -542,6 +562,7 @@ impl<'t, const S: usize> Books<'t, S> {
             stopped,
             bands: self.bands,
             first_escape: self.first_escape,
+            solver: None,
             controller: self.controller,
             description: self.description,
         }

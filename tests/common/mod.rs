@@ -18,3 +18,14 @@ impl Rng {
         a * (2.0 * self.next() - 1.0)
     }
 }
+
+/// A shipped scenario, `scenarios/<name>.toml`.
+#[allow(dead_code)]
+pub fn scenario(name: &str) -> flexarm::scenario::Scenario {
+    flexarm::scenario::Scenario::from_file(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenarios")
+            .join(format!("{name}.toml")),
+    )
+    .unwrap()
+}
