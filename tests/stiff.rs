@@ -193,3 +193,26 @@ fn as_printed_square_matches_an_independent_stiff_solve() {
         .unwrap();
     assert!((settled - 1.99983).abs() <= 1e-3, "settled at {settled} s");
 }
+
+/// Started consistently (vo(0) = u̇(0)), the raw sine has no impulse but a genuine finite-time
+/// escape of the continuous system: an independent stiff reproduction (BDF, rtol 1e-10, in
+/// coordinates that include s1 and s2) found s1 reaching ε1 at about 0.197 s. The stiff
+/// integrator finds the same escape, of s1, within 1 ms of it (RK4 instead leaves the s2 band
+/// at 8.5e-5 s).
+#[test]
+fn consistent_start_escapes_where_an_independent_solve_does() {
+    let sc = scenario("paper_sine_raw_stiff")
+        .modified(|s| {
+            s.timing.duration_s = 0.25;
+            if let flexarm::scenario::ControllerSpec::BarrierIsmc(c) = &mut s.controller {
+                c.smd_start = flexarm::control::SmdStart::Consistent;
+            } else {
+                panic!("the as-printed file runs the barrier ISMC");
+            }
+        })
+        .unwrap();
+    let out = sc.run(&mut |_| {}).unwrap();
+    let e = out.first_escape.expect("the consistent start escapes");
+    assert_eq!(e.which, 1, "s1 escapes first");
+    assert!((e.t - 0.197).abs() < 1e-3, "escape at {} s", e.t);
+}

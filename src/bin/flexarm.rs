@@ -27,7 +27,8 @@ paper; the rapier multibody, sampled at the same 10 µs period), writes every re
 results/, and prints a summary table with one row per (scenario, plant).\n\n\
 Outputs per run, under <out>/<scenario name>/ (or <out>/<scenario name>-<plant>/ for a plant other \
 than the file's own): scenario.toml (resolved, every default filled in), trajectory.csv (SI units: \
-s, rad, rad/s, V), metrics.json (angles in degrees), and PNG plots.\n\n\
+s, rad, rad/s, V), metrics.json (angles in degrees), and PNG plots; a run with the stiff integrator \
+(timing.integrator = \"stiff\") also writes steps.csv, its accepted steps (docs/OUTPUTS.md).\n\n\
 Exit codes: 0 success; 1 a run failed (non-finite state, barrier stop, I/O); 2 bad input (scenario, URDF, usage)."
 )]
 struct Cli {
@@ -69,8 +70,9 @@ error naming the file, the field and what is allowed. Runs go in parallel; each 
         /// Run on this plant instead of the one each file names (`both`: on the analytic and
         /// the rapier plant). A run on the file's own plant writes <out>/<name>/, one on
         /// another plant <out>/<name>-<plant>/. Continuous coupling exists only for the
-        /// analytic plant: on rapier such a scenario runs sampled at its own period (noted in
-        /// its resolved scenario.toml).
+        /// analytic plant: on rapier such a scenario runs sampled at its own period, or at
+        /// 1e-5 s for a stiff-integrator file, whose period is only its recording grid (noted
+        /// in its resolved scenario.toml).
         #[arg(long, value_enum)]
         plant: Option<PlantChoice>,
     },
