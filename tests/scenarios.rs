@@ -259,3 +259,55 @@ fn run_writes_documented_outputs() {
         .iter()
         .all(|p| !p.file_name().unwrap().to_string_lossy().contains(".tmp")));
 }
+
+/// `--max-steps` replaces every file's `timing.max_steps`: it raises the limit of a file that
+/// sets a low one (the run then goes, and its resolved scenario.toml records the value), lowers
+/// it below a run's 2e6 steps (refused before it starts, exit 2, the count and the flag in the
+/// message), and is itself checked.
+#[test]
+fn max_steps_flag_raises_and_lowers_the_work_limit() {
+    let dir = std::env::temp_dir().join(format!("flexarm_max_steps_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("low_limit.toml");
+    std::fs::write(
+        &file,
+        "[controller]\nkind = \"open_loop\"\n\n[controller.profile]\nkind = \"constant\"\nvalue = 0.0\n\n\
+         [timing]\ncoupling = \"sampled\"\nperiod_s = 1e-5\nduration_s = 0.1\nmax_steps = 1e3\n",
+    )
+    .unwrap();
+    let bin = env!("CARGO_BIN_EXE_flexarm");
+    let run = |extra: &[&str], scenario: &std::path::Path| {
+        let out = std::process::Command::new(bin)
+            .args(["-q", "--no-plots", "-o"])
+            .arg(dir.join("out"))
+            .args(extra)
+            .arg("run")
+            .arg(scenario)
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, err) = run(&[], &file);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("1.000e4 integration steps, above timing.max_steps = 1.000e3")
+            && err.contains("--max-steps"),
+        "{err}"
+    );
+    let (code, err) = run(&["--max-steps", "1e5"], &file);
+    assert_eq!(code, Some(0), "{err}");
+    let resolved = std::fs::read_to_string(dir.join("out/low_limit/scenario.toml")).unwrap();
+    assert!(resolved.contains("max_steps = 100000.0"), "{resolved}");
+    let paper = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper_sine.toml");
+    let (code, err) = run(&["--max-steps", "1e6"], &paper);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("2.000e6 integration steps"), "{err}");
+    let (code, err) = run(&["--max-steps", "0"], &file);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--max-steps 0"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

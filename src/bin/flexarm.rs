@@ -52,6 +52,11 @@ struct Common {
     /// Worker threads for parallel runs (default: one per core).
     #[arg(long, short = 'j', global = true)]
     jobs: Option<usize>,
+    /// The most integration steps one run may take, for every scenario (replaces each file's
+    /// timing.max_steps, default 2e8: 100 times the paper's 20 s at 1e-5 s). A run above it
+    /// is refused before it starts, with its count in the message.
+    #[arg(long, global = true, value_name = "STEPS")]
+    max_steps: Option<f64>,
 }
 
 #[derive(Subcommand)]
@@ -242,6 +247,9 @@ fn main() -> ExitCode {
 }
 
 fn real_main(cli: Cli) -> Result<ExitCode> {
+    if let Some(n) = cli.common.max_steps {
+        flexarm::scenario::override_max_steps(n)?;
+    }
     if let Some(j) = cli.common.jobs {
         rayon::ThreadPoolBuilder::new()
             .num_threads(j.max(1))

@@ -27,6 +27,23 @@ use crate::model::{ArmDescription, Disturbance};
 use crate::reference::Reference;
 use crate::sim::{RunOutput, SimConfig};
 
+/// The command line's `--max-steps`: when set, every scenario resolved afterwards takes it as
+/// its `timing.max_steps` (recorded in its resolved scenario.toml).
+static MAX_STEPS_OVERRIDE: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+
+/// Sets, for the rest of the process, the `timing.max_steps` of every scenario resolved from
+/// now on (`flexarm --max-steps`). `n` must be a finite number ≥ 1; a second call is refused.
+pub fn override_max_steps(n: f64) -> Result<()> {
+    if !(n.is_finite() && n >= 1.0) {
+        return Err(Error::Usage(format!(
+            "--max-steps {n}: must be a finite number ≥ 1 (integration steps per run)"
+        )));
+    }
+    MAX_STEPS_OVERRIDE
+        .set(n)
+        .map_err(|_| Error::Usage("--max-steps: given twice".into()))
+}
+
 /// A scenario ready to run: its spec (every default filled) and the objects built from it.
 pub struct Scenario {
     pub spec: ScenarioSpec,

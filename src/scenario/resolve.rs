@@ -55,6 +55,9 @@ impl Scenario {
         let mut spec = spec;
         let mut notes = Vec::new();
         let c = Check { source };
+        if let Some(&n) = super::MAX_STEPS_OVERRIDE.get() {
+            spec.timing.max_steps = n;
+        }
         resolve_integrator(&mut spec, &c, &mut notes)?;
         if spec.plant.kind != PlantKind::Analytic && spec.timing.coupling == Coupling::Continuous {
             spec.timing.coupling = Coupling::Sampled;
@@ -391,7 +394,7 @@ fn resolve_timing(spec: &ScenarioSpec, c: &Check, arm: &ArmDescription) -> Resul
         return Err(c.bad(
             "timing.period_s",
             format!(
-                "{:e} s over {} s with {} substep(s) is {steps:.3e} integration steps, above timing.max_steps = {:.3e} (the paper's 20 s run is 2e6): lengthen the period, shorten the run, or raise timing.max_steps",
+                "{:e} s over {} s with {} substep(s) is {steps:.3e} integration steps, above timing.max_steps = {:.3e} (the paper's 20 s run is 2e6): lengthen the period, shorten the run, or raise timing.max_steps (or pass --max-steps)",
                 t.period_s, t.duration_s, t.substeps, t.max_steps
             ),
         ));

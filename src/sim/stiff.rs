@@ -328,7 +328,7 @@ pub fn run_stiff<P: OdePlant + ?Sized, C: Controller + ?Sized>(
                     return finish(
                         books,
                         Some(Error::Failed(format!(
-                            "the stiff integrator took {attempts} step attempts by t = {t1:.6e} s, above timing.max_steps = {max_attempts}: loosen timing.rtol / timing.atol or raise timing.max_steps"
+                            "the stiff integrator took {attempts} step attempts by t = {t1:.6e} s, above timing.max_steps = {max_attempts}: loosen timing.rtol / timing.atol or raise timing.max_steps (or pass --max-steps)"
                         ))),
                         log,
                         &radau,
