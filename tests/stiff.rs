@@ -216,3 +216,26 @@ fn consistent_start_escapes_where_an_independent_solve_does() {
     assert_eq!(e.which, 1, "s1 escapes first");
     assert!((e.t - 0.197).abs() < 1e-3, "escape at {} s", e.t);
 }
+
+/// With the ±10 V DAC the impulse cannot be delivered: s2 reaches its band where the same
+/// independent solve (SciPy's Radau at rtol 1e-10, in s coordinates) first finds |s2| ≥ ε2,
+/// at 1.5115e-9 s; accepted within 0.2 % (the slam's time scale is femtoseconds; the two
+/// locate the crossing differently, one at the step that fails to stay inside, one at an
+/// evaluation past it). From there the run goes on by RK4 (`stiff_handover_s`).
+#[test]
+fn dac_run_escapes_where_an_independent_solve_does() {
+    let sc = scenario("paper_sine_raw_stiff_dac")
+        .modified(|s| s.timing.duration_s = 0.01)
+        .unwrap();
+    let out = sc.run(&mut |_| {}).unwrap();
+    let e = out.first_escape.expect("the DAC run escapes");
+    assert_eq!(e.which, 2, "s2 escapes first");
+    assert!(
+        (e.t - 1.5115e-9).abs() < 2e-3 * 1.5115e-9,
+        "escape at {:e} s",
+        e.t
+    );
+    let handover = out.solver.as_ref().unwrap().handover.unwrap();
+    assert_eq!(handover, e.t);
+    assert!(out.stopped.is_none() && out.metrics.max_abs_vm <= 10.0 + 1e-12);
+}

@@ -121,6 +121,7 @@ pub fn metrics_json(scenario: &Scenario, plant: &str, out: &RunOutput) -> String
         map.insert("stiff_min_step_s".into(), hmin.into());
         map.insert("stiff_max_step_s".into(), hmax.into());
         map.insert("stiff_f_evals".into(), st.f_evals.into());
+        map.insert("stiff_handover_s".into(), log.handover.into());
     }
     serde_json::to_string_pretty(&serde_json::Value::Object(map)).expect("JSON map serialises")
         + "\n"

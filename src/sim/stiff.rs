@@ -406,8 +406,10 @@ pub fn run_stiff<P: OdePlant + ?Sized, C: Controller + ?Sized>(
             .max_stable_step()
             .map_or(1e-5, |h| 0.25 * h)
             .min(1e-5);
-        // The escape happens here: flag the variable nearest its band (RK4's first stages
-        // would only see it once past the edge).
+        // When a sliding variable is at its band's edge (|s|/ε > 0.99), the escape happens
+        // here: flag it (RK4's first stages would only see it once past the edge). Otherwise
+        // the integrator stopped on some other non-smoothness of the law, and the hand-over is
+        // only logged (`stiff_handover_s`).
         sample_refs(refs, t, false, &mut r);
         eval(t, &w, &r, &mut ev, &mut u);
         if let Some(b) = &bands {
@@ -420,8 +422,10 @@ pub fn run_stiff<P: OdePlant + ?Sized, C: Controller + ?Sized>(
                     }
                 }
             }
-            ev.stages[best.0].escaped[best.1] = true;
-            books.check(t, &ev);
+            if best.2 > 0.99 {
+                ev.stages[best.0].escaped[best.1] = true;
+                books.check(t, &ev);
+            }
         }
         let mut rk = crate::numerics::Rk4::new(wl);
         let mut t = t;
