@@ -87,7 +87,12 @@ pub fn on_plants(scenarios: Vec<Scenario>, plants: Option<&[PlantKind]>) -> Resu
 }
 
 fn item(sc: &Scenario, plant: &str, output: RunOutput) -> BatchItem {
-    let mut notes = Vec::new();
+    let mut notes: Vec<String> = sc
+        .arm
+        .warnings
+        .iter()
+        .map(|w| format!("{} ({plant}): warning: {w}", sc.spec.name))
+        .collect();
     if let Some(e) = output.first_escape {
         notes.push(format!(
             "{} ({plant}): barrier escape: {} escape(s); the first at t = {:.6} s, where |{}| reached {:.3} of its band ε{} (policy: {:?}; see docs/CONTROLLER.md)",

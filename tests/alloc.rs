@@ -431,3 +431,69 @@ fn n_stage_controllers_allocate_nothing_per_tick() {
         }
     }
 }
+
+/// Contact scenarios allocate nothing per physics step after the first contact: in resting
+/// contact (the link pushed against an end stop at 4 V, restitution 0) 1 000 and 5 000 steps
+/// allocate nothing at all. With bounces (restitution 0.8, a new contact every few tens of
+/// milliseconds) rapier allocates when a contact pair is re-created after a separation, not
+/// per step: measured 4 blocks over the first 1 000 steps after contact, then 2 blocks over
+/// the next 2 000 steps with 3 new contacts. Asserted: at most 2 per new contact.
+#[test]
+fn contact_steps_allocate_nothing_after_the_first_contact() {
+    let scenario = |e: f64| {
+        let text = format!(
+            "name = \"stop\"\n[plant]\nkind = \"rapier\"\ninitial_state_deg = [0.0, 60.0, 0.0, 60.0]\n\
+             [[plant.end_stops]]\nangle_deg = 20.0\nrestitution = {e}\n\
+             [controller]\nkind = \"open_loop\"\n[controller.profile]\nkind = \"constant\"\nvalue = 4.0\n\
+             [timing]\ncoupling = \"sampled\"\nperiod_s = 1e-4\nduration_s = 1.0\n"
+        );
+        Scenario::from_str(&text, "stop", std::path::Path::new("."), "stop").unwrap()
+    };
+    // Steps the plant to its first contact; returns the step count.
+    let to_contact = |p: &mut RapierPlant| {
+        let mut k = 0u64;
+        while p.contact_log().0.is_empty() {
+            p.advance(k as f64 * 1e-4, 1e-4, &[4.0]).unwrap();
+            k += 1;
+            assert!(k < 10_000, "no contact");
+        }
+        k
+    };
+    let s = scenario(0.0);
+    let mut counts = vec![];
+    for steps in [1_000u64, 5_000] {
+        let mut p = s.rapier_plant().unwrap();
+        let k = to_contact(&mut p);
+        let (n, _) = count(|| {
+            for i in 0..steps {
+                p.advance((k + i) as f64 * 1e-4, 1e-4, &[4.0]).unwrap();
+            }
+        });
+        counts.push(n);
+    }
+    assert_eq!(counts, [0, 0], "resting contact allocated: {counts:?}");
+
+    let s = scenario(0.8);
+    let mut p = s.rapier_plant().unwrap();
+    let mut k = to_contact(&mut p);
+    let (warm, _) = count(|| {
+        for _ in 0..1_000 {
+            p.advance(k as f64 * 1e-4, 1e-4, &[4.0]).unwrap();
+            k += 1;
+        }
+    });
+    let episodes = p.contact_log().0.len();
+    let (n, _) = count(|| {
+        for _ in 0..2_000 {
+            p.advance(k as f64 * 1e-4, 1e-4, &[4.0]).unwrap();
+            k += 1;
+        }
+    });
+    let new = p.contact_log().0.len() - episodes;
+    assert!(new > 0, "the link kept bouncing in the second window");
+    assert!(warm <= 16, "warm-up allocated {warm} blocks");
+    assert!(
+        n <= 2 * new as u64,
+        "{n} allocations over 2 000 bouncing steps ({new} new contacts)"
+    );
+}

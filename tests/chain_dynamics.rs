@@ -181,12 +181,14 @@ fn uniform_chain(n: usize, plane: Plane, spec: &Spec) -> ArmDescription {
                 mass: spec.hub_mass,
                 com: Vector3::zeros(),
                 inertia: Matrix3::from_diagonal_element(spec.hub_inertia),
+                collision: Vec::new(),
             },
             link: BodyDesc {
                 name: link.clone(),
                 mass: spec.link_mass,
                 com: Vector3::x() * (spec.link_len / 2.0),
                 inertia: spec.link_inertia(),
+                collision: Vec::new(),
             },
             motor: spec.motor(),
             beq: spec.beq,
@@ -202,6 +204,7 @@ fn uniform_chain(n: usize, plane: Plane, spec: &Spec) -> ArmDescription {
         gravity: Vector3::new(0.0, 0.0, -STANDARD_GRAVITY),
         stages,
         tip: None,
+        warnings: Vec::new(),
     }
 }
 
@@ -218,6 +221,7 @@ fn random_chain(n: usize, rng: &mut Rng) -> ArmDescription {
             mass: rng.uniform(0.05, 2.0),
             com: rng.vec3(0.3),
             inertia: a * a.transpose() + Matrix3::from_diagonal_element(1e-3),
+            collision: Vec::new(),
         }
     };
     let mut stages = vec![];
@@ -269,6 +273,7 @@ fn random_chain(n: usize, rng: &mut Rng) -> ArmDescription {
         gravity: Vector3::new(0.0, 0.0, -STANDARD_GRAVITY),
         stages,
         tip: None,
+        warnings: Vec::new(),
     }
 }
 

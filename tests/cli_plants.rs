@@ -206,3 +206,44 @@ fn validate_covers_chains_at_first_order() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A URDF whose link inertial is twice its `<collision>` box's: `flexarm run` warns (naming the
+/// link) and runs; `flexarm --strict run` refuses it with exit code 2 and writes nothing.
+#[test]
+fn strict_refuses_a_geometry_that_disagrees_with_the_inertial() {
+    let dir = scratch("strict");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let urdf = std::fs::read_to_string(root.join("urdf/srv02_rotflex.urdf")).unwrap();
+    // The shipped arm's box, with the inertial's izz (and iyy) doubled.
+    let bad = urdf.replace(
+        "iyy=\"0.001879136\" iyz=\"0\" izz=\"0.001879136\"",
+        "iyy=\"0.003758272\" iyz=\"0\" izz=\"0.003758272\"",
+    );
+    assert_ne!(bad, urdf);
+    std::fs::write(dir.join("bad.urdf"), bad).unwrap();
+    std::fs::write(
+        dir.join("s.toml"),
+        "name = \"s\"\n[plant]\nurdf = \"bad.urdf\"\n[controller]\nkind = \"open_loop\"\n[controller.profile]\nkind = \"constant\"\nvalue = 0.0\n[timing]\ncoupling = \"sampled\"\nperiod_s = 1e-3\nduration_s = 0.01\n",
+    )
+    .unwrap();
+    let s = dir.join("s.toml");
+    let s = s.to_str().unwrap();
+    let out = dir.join("out");
+    let o = out.to_str().unwrap();
+    let warned = flexarm(&["run", s, "-o", o, "--no-plots", "-q"]);
+    assert!(warned.status.success(), "{warned:?}");
+    let text = String::from_utf8_lossy(&warned.stderr) + String::from_utf8_lossy(&warned.stdout);
+    assert!(
+        text.contains("link 'arm'") && text.contains("warning"),
+        "{text}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+    let refused = flexarm(&["--strict", "run", s, "-o", o, "--no-plots", "-q"]);
+    assert_eq!(refused.status.code(), Some(2), "{refused:?}");
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        err.contains("link 'arm'") && err.contains("--strict"),
+        "{err}"
+    );
+    assert!(!out.join("s").exists());
+}

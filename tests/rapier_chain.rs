@@ -134,12 +134,14 @@ impl Chain {
                         mass: self.m_hub,
                         com: Vector3::zeros(),
                         inertia: Matrix3::from_diagonal_element(self.j_hub),
+                        collision: Vec::new(),
                     },
                     link: BodyDesc {
                         name: format!("link{j}"),
                         mass: self.m_link,
                         com: e * self.com,
                         inertia: rod,
+                        collision: Vec::new(),
                     },
                     motor: self.motor(),
                     beq: self.beq,
@@ -156,6 +158,7 @@ impl Chain {
             gravity: Vector3::new(0.0, 0.0, -9.81),
             stages,
             tip: self.tip,
+            warnings: Vec::new(),
         }
     }
 

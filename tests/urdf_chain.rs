@@ -30,6 +30,7 @@ fn srv02_as_before() -> ArmDescription {
         mass: m,
         com: Vector3::from(com),
         inertia: r.matrix() * Matrix3::from_diagonal(&Vector3::from(i)) * r.matrix().transpose(),
+        collision: Vec::new(),
     };
     let joint = |name: &str, parent: &str, child: &str, z: f64| JointDesc {
         name: name.into(),
@@ -72,16 +73,30 @@ fn srv02_as_before() -> ArmDescription {
             rest_angle: 0.0,
         }],
         tip: None,
+        warnings: Vec::new(),
     }
 }
 
 /// Every SRV02 output stays byte-identical only if the shipped file still loads to exactly the
-/// same description (bit-equal f64s, compared field by field, then as a whole).
+/// same description (bit-equal f64s, compared field by field, then as a whole). The collision
+/// geometry (used only by contact scenarios) is checked apart: one box per body, which agrees
+/// with the body's inertial (no warning).
 #[test]
 fn shipped_srv02_loads_to_the_single_stage_description_bit_for_bit() {
     let want = srv02_as_before();
-    let got = ArmDescription::srv02();
-    let from_file = ArmDescription::from_file(&root().join("urdf/srv02_rotflex.urdf")).unwrap();
+    let strip = |mut d: ArmDescription| {
+        for s in &mut d.stages {
+            assert_eq!(s.hub.collision.len(), 1, "{}: one box", s.hub.name);
+            assert_eq!(s.link.collision.len(), 1, "{}: one box", s.link.name);
+            s.hub.collision.clear();
+            s.link.collision.clear();
+        }
+        assert!(d.warnings.is_empty(), "{:?}", d.warnings);
+        d
+    };
+    let got = strip(ArmDescription::srv02());
+    let from_file =
+        strip(ArmDescription::from_file(&root().join("urdf/srv02_rotflex.urdf")).unwrap());
     assert_eq!(got.robot_name, want.robot_name);
     assert_eq!(got.base, want.base);
     assert_eq!(got.gravity, want.gravity);

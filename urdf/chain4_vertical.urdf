@@ -16,6 +16,14 @@
       <mass value="0.3"/>
       <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.0000801" iyz="0" izz="0.001"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.04002499219237901 0.19595407625257505 0.04002499219237901"/></geometry>
+    </visual>
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.04002499219237901 0.19595407625257505 0.04002499219237901"/></geometry>
+    </collision>
   </link>
   <link name="link1">
     <inertial>
@@ -23,6 +31,14 @@
       <mass value="0.064"/>
       <inertia ixx="0.001879136" ixy="0" ixz="0" iyy="0.001879136" iyz="0" izz="0.000001"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 -0.149" rpy="0 0 0"/>
+      <geometry><box size="0.009682458365518135 0.009682458365518135 0.5935016849175746"/></geometry>
+    </visual>
+    <collision>
+      <origin xyz="0 0 -0.149" rpy="0 0 0"/>
+      <geometry><box size="0.009682458365518135 0.009682458365518135 0.5935016849175746"/></geometry>
+    </collision>
   </link>
   <joint name="motor1" type="continuous">
     <parent link="base"/>
@@ -59,6 +75,14 @@
       <mass value="0.3"/>
       <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.0000801" iyz="0" izz="0.001"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.04002499219237901 0.19595407625257505 0.04002499219237901"/></geometry>
+    </visual>
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.04002499219237901 0.19595407625257505 0.04002499219237901"/></geometry>
+    </collision>
   </link>
   <link name="link2">
     <inertial>
@@ -66,6 +90,14 @@
       <mass value="0.064"/>
       <inertia ixx="0.001879136" ixy="0" ixz="0" iyy="0.001879136" iyz="0" izz="0.000001"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 -0.149" rpy="0 0 0"/>
+      <geometry><box size="0.009682458365518135 0.009682458365518135 0.5935016849175746"/></geometry>
+    </visual>
+    <collision>
+      <origin xyz="0 0 -0.149" rpy="0 0 0"/>
+      <geometry><box size="0.009682458365518135 0.009682458365518135 0.5935016849175746"/></geometry>
+    </collision>
   </link>
   <joint name="motor2" type="continuous">
     <parent link="link1"/>
@@ -102,6 +134,14 @@
       <mass value="0.3"/>
       <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.0000801" iyz="0" izz="0.001"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.04002499219237901 0.19595407625257505 0.04002499219237901"/></geometry>
+    </visual>
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.04002499219237901 0.19595407625257505 0.04002499219237901"/></geometry>
+    </collision>
   </link>
   <link name="link3">
     <inertial>
@@ -109,6 +149,14 @@
       <mass value="0.064"/>
       <inertia ixx="0.001879136" ixy="0" ixz="0" iyy="0.001879136" iyz="0" izz="0.000001"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 -0.149" rpy="0 0 0"/>
+      <geometry><box size="0.009682458365518135 0.009682458365518135 0.5935016849175746"/></geometry>
+    </visual>
+    <collision>
+      <origin xyz="0 0 -0.149" rpy="0 0 0"/>
+      <geometry><box size="0.009682458365518135 0.009682458365518135 0.5935016849175746"/></geometry>
+    </collision>
   </link>
   <joint name="motor3" type="continuous">
     <parent link="link2"/>
@@ -145,6 +193,14 @@
       <mass value="0.3"/>
       <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.0000801" iyz="0" izz="0.001"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.04002499219237901 0.19595407625257505 0.04002499219237901"/></geometry>
+    </visual>
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.04002499219237901 0.19595407625257505 0.04002499219237901"/></geometry>
+    </collision>
   </link>
   <link name="link4">
     <inertial>
@@ -152,6 +208,14 @@
       <mass value="0.064"/>
       <inertia ixx="0.001879136" ixy="0" ixz="0" iyy="0.001879136" iyz="0" izz="0.000001"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 -0.149" rpy="0 0 0"/>
+      <geometry><box size="0.009682458365518135 0.009682458365518135 0.5935016849175746"/></geometry>
+    </visual>
+    <collision>
+      <origin xyz="0 0 -0.149" rpy="0 0 0"/>
+      <geometry><box size="0.009682458365518135 0.009682458365518135 0.5935016849175746"/></geometry>
+    </collision>
   </link>
   <joint name="motor4" type="continuous">
     <parent link="link3"/>

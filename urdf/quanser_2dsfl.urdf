@@ -24,6 +24,14 @@
       <mass value="1.121"/>
       <inertia ixx="0.00008634985303583333" ixy="0" ixz="0" iyy="0.08634985303583333" iyz="0" izz="0.08634985303583333"/>
     </inertial>
+    <visual>
+      <origin xyz="0.202 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.9611917118705228 0.021498275312336314 0.021498275312336314"/></geometry>
+    </visual>
+    <collision>
+      <origin xyz="0.202 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.9611917118705228 0.021498275312336314 0.021498275312336314"/></geometry>
+    </collision>
   </link>
   <joint name="motor1" type="continuous">
     <parent link="base"/>
@@ -67,6 +75,14 @@
       <mass value="0.157"/>
       <inertia ixx="0.00000003247296416666666" ixy="0" ixz="0" iyy="0.00003247296416666666" iyz="0" izz="0.00003247296416666666"/>
     </inertial>
+    <visual>
+      <origin xyz="0.202 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.049807318689124386 0.0011140040394899916 0.0011140040394899916"/></geometry>
+    </visual>
+    <collision>
+      <origin xyz="0.202 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.049807318689124386 0.0011140040394899916 0.0011140040394899916"/></geometry>
+    </collision>
   </link>
   <joint name="motor2" type="continuous">
     <parent link="link1"/>

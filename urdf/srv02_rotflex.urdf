@@ -12,24 +12,45 @@
   <!-- Fixed world frame: no inertial, so it is the fixed root. -->
   <link name="base"/>
 
-  <!-- Servo output hub: Jeq is its inertia about the motor axis (COM on the axis). -->
+  <!-- Servo output hub: Jeq is its inertia about the motor axis (COM on the axis).
+       The geometry of every link is the uniform box with the link's mass and inertia (edges
+       a_x = sqrt(6 (Iyy + Izz - Ixx) / m) and cyclic), so that geometry and inertial agree;
+       only contact scenarios use it. -->
   <link name="hub">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.3"/>
       <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.0018"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.18973665961010278 0.18973665961010278 0.0632455532033676"/></geometry>
+    </visual>
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.18973665961010278 0.18973665961010278 0.0632455532033676"/></geometry>
+    </collision>
   </link>
 
   <!-- Flexible link: 64 g, COM 0.149 m out along x (the middle of the 0.298 m arm).
        izz about the COM is chosen so that izz + m r^2 = Jarm = 0.0033 kg m^2 about the pivot:
-       0.001879136 + 0.064 * 0.149^2 = 0.001879136 + 0.001420864 = 0.0033. -->
+       0.001879136 + 0.064 * 0.149^2 = 0.001879136 + 0.001420864 = 0.0033. The paper's Jarm is
+       larger than a uniform 0.298 m bar of 64 g would have, so the box of that inertia is
+       0.594 m long: it reaches 0.446 m out and 0.148 m behind the pivot. -->
   <link name="arm">
     <inertial>
       <origin xyz="0.149 0 0" rpy="0 0 0"/>
       <mass value="0.064"/>
       <inertia ixx="0.000001" ixy="0" ixz="0" iyy="0.001879136" iyz="0" izz="0.001879136"/>
     </inertial>
+    <visual>
+      <origin xyz="0.149 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.5935016849175746 0.009682458365518135 0.009682458365518135"/></geometry>
+    </visual>
+    <collision>
+      <origin xyz="0.149 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.5935016849175746 0.009682458365518135 0.009682458365518135"/></geometry>
+    </collision>
   </link>
 
   <!-- Motor joint: theta. damping = Beq (viscous friction of the servo, N m s/rad). -->

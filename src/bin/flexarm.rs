@@ -57,6 +57,10 @@ struct Common {
     /// is refused before it starts, with its count in the message.
     #[arg(long, global = true, value_name = "STEPS")]
     max_steps: Option<f64>,
+    /// Refuse a URDF whose <collision> geometry disagrees with a link's <inertial> (mass, COM
+    /// or inertia off by more than 5 %) instead of warning (exit code 2).
+    #[arg(long, global = true)]
+    strict: bool,
 }
 
 #[derive(Subcommand)]
@@ -247,6 +251,9 @@ fn main() -> ExitCode {
 }
 
 fn real_main(cli: Cli) -> Result<ExitCode> {
+    if cli.common.strict {
+        flexarm::model::urdf::set_strict_geometry();
+    }
     if let Some(n) = cli.common.max_steps {
         flexarm::scenario::override_max_steps(n)?;
     }

@@ -26,9 +26,116 @@ pub struct BodyDesc {
     pub com: Vector3<f64>,
     /// kg m², about the COM, body-frame axes (URDF's `<inertial><origin rpy>` already applied).
     pub inertia: Matrix3<f64>,
+    /// The body's collision geometry (URDF `<collision>`, of this link and the links fixed to
+    /// it), body frame. Only contact scenarios give it to the physics engine; the mass
+    /// properties always come from `mass`, `com` and `inertia`.
+    pub collision: Vec<ShapeDesc>,
+}
+
+/// A collision shape placed in a body's frame: x_body = xyz + rot · x_shape.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShapeDesc {
+    pub shape: Shape,
+    /// m, body frame.
+    pub xyz: Vector3<f64>,
+    pub rot: Rotation3<f64>,
+    /// The URDF link the shape was declared on (for messages).
+    pub link: String,
+}
+
+/// URDF geometry, SI units, in the shape's own frame (URDF conventions: a box is centred on
+/// its frame, a cylinder's and a capsule's axis is z, a mesh's vertices are in its frame).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Shape {
+    /// Full edge lengths along x, y, z, m.
+    Box {
+        size: Vector3<f64>,
+    },
+    /// Radius and full length along z, m.
+    Cylinder {
+        radius: f64,
+        length: f64,
+    },
+    /// Radius and the length of the cylindrical part along z, m.
+    Capsule {
+        radius: f64,
+        length: f64,
+    },
+    Sphere {
+        radius: f64,
+    },
+    /// A closed triangle mesh (vertices in m, scale applied) read from `file`.
+    Mesh {
+        file: String,
+        vertices: Vec<Vector3<f64>>,
+        triangles: Vec<[u32; 3]>,
+    },
+}
+
+impl Shape {
+    /// The shape's volume, m³ (a mesh's: the divergence theorem over its triangles, which
+    /// must be closed and outward-oriented).
+    pub fn volume(&self) -> f64 {
+        use std::f64::consts::PI;
+        match self {
+            Shape::Box { size } => size.x * size.y * size.z,
+            Shape::Cylinder { radius, length } => PI * radius * radius * length,
+            Shape::Capsule { radius, length } => {
+                PI * radius * radius * length + 4.0 / 3.0 * PI * radius.powi(3)
+            }
+            Shape::Sphere { radius } => 4.0 / 3.0 * PI * radius.powi(3),
+            Shape::Mesh {
+                vertices,
+                triangles,
+                ..
+            } => {
+                triangles
+                    .iter()
+                    .map(|t| {
+                        let [a, b, c] = t.map(|i| vertices[i as usize]);
+                        a.dot(&b.cross(&c))
+                    })
+                    .sum::<f64>()
+                    / 6.0
+            }
+        }
+    }
 }
 
 impl BodyDesc {
+    /// A body with no collision geometry.
+    pub fn new(name: &str, mass: f64, com: Vector3<f64>, inertia: Matrix3<f64>) -> Self {
+        BodyDesc {
+            name: name.into(),
+            mass,
+            com,
+            inertia,
+            collision: Vec::new(),
+        }
+    }
+
+    /// Combines rigid parts (each in the body frame) into one body named `name`: m = Σ mᵢ,
+    /// c = Σ mᵢ cᵢ / m, I = Σ [Iᵢ + mᵢ (|dᵢ|² E − dᵢ dᵢᵀ)] with dᵢ = cᵢ − c (parallel-axis
+    /// theorem, tensor form); the collision shapes are the union of the parts'.
+    pub fn merge(name: &str, parts: &[BodyDesc]) -> BodyDesc {
+        let mass: f64 = parts.iter().map(|b| b.mass).sum();
+        let com = parts
+            .iter()
+            .fold(Vector3::zeros(), |acc, b| acc + b.com * b.mass)
+            / mass;
+        let inertia = parts.iter().fold(Matrix3::zeros(), |acc, b| {
+            let d = b.com - com;
+            acc + b.inertia + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * b.mass
+        });
+        BodyDesc {
+            name: name.to_string(),
+            mass,
+            com,
+            inertia,
+            collision: parts.iter().flat_map(|b| b.collision.clone()).collect(),
+        }
+    }
+
     /// Moment of inertia about the axis through the body-frame origin along the unit vector
     /// `axis` (body frame): I_a = aᵀ I_c a + m (|c|² − (c·a)²) (parallel-axis theorem), kg m².
     pub fn inertia_about_axis(&self, axis: &Vector3<f64>) -> f64 {
@@ -195,6 +302,9 @@ pub struct ArmDescription {
     pub stages: Vec<StageDesc>,
     /// The tip point in the last link's frame, m (`<flexarm:tip>`), if the description names one.
     pub tip: Option<Vector3<f64>>,
+    /// What the loader found questionable but usable (a link whose `<collision>` geometry
+    /// disagrees with its `<inertial>`), one message each naming the link and both values.
+    pub warnings: Vec<String>,
 }
 
 impl ArmDescription {
@@ -225,11 +335,13 @@ impl ArmDescription {
     /// COM on the axis, inertia `jeq` / `jarm` about it, coaxial joints along +z, voltage drive.
     /// Used to check that the URDF path and the in-code path agree.
     pub fn from_params(params: ArmParams) -> Self {
-        let body = |name: &str, izz: f64| BodyDesc {
-            name: name.into(),
-            mass: 0.1,
-            com: Vector3::zeros(),
-            inertia: Matrix3::from_diagonal(&Vector3::new(izz, izz, izz)),
+        let body = |name: &str, izz: f64| {
+            BodyDesc::new(
+                name,
+                0.1,
+                Vector3::zeros(),
+                Matrix3::from_diagonal(&Vector3::new(izz, izz, izz)),
+            )
         };
         let joint = |name: &str, parent: &str, child: &str, z: f64| JointDesc {
             name: name.into(),
@@ -268,6 +380,7 @@ impl ArmDescription {
                 rest_angle: p.spring_rest,
             }],
             tip: None,
+            warnings: Vec::new(),
         }
     }
 }
@@ -280,12 +393,7 @@ mod tests {
     /// (3, 4, 0) m turning about z has I = 2·25 = 50 kg m²; about x it has 2·16 = 32.
     #[test]
     fn inertia_about_axis_is_parallel_axis_theorem() {
-        let b = BodyDesc {
-            name: "p".into(),
-            mass: 2.0,
-            com: Vector3::new(3.0, 4.0, 0.0),
-            inertia: Matrix3::zeros(),
-        };
+        let b = BodyDesc::new("p", 2.0, Vector3::new(3.0, 4.0, 0.0), Matrix3::zeros());
         assert!((b.inertia_about_axis(&Vector3::z()) - 50.0).abs() < 1e-12);
         assert!((b.inertia_about_axis(&Vector3::x()) - 32.0).abs() < 1e-12);
     }

@@ -5,10 +5,11 @@
 
 pub mod arm;
 pub mod generate;
+mod mesh;
 mod params;
 pub mod urdf;
 
-pub use arm::{ArmDescription, BodyDesc, Drive, JointDesc, MotorDesc, StageDesc};
+pub use arm::{ArmDescription, BodyDesc, Drive, JointDesc, MotorDesc, Shape, ShapeDesc, StageDesc};
 pub use params::{ArmParams, Coefficients, Disturbance};
 
 /// The SRV02 + rotary flexible joint URDF shipped in `urdf/`, embedded so that the default

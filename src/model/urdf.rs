@@ -22,7 +22,8 @@ use std::path::Path;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use super::arm::{
-    ArmDescription, BodyDesc, Drive, JointDesc, MotorDesc, StageDesc, STANDARD_GRAVITY,
+    ArmDescription, BodyDesc, Drive, JointDesc, MotorDesc, Shape, ShapeDesc, StageDesc,
+    STANDARD_GRAVITY,
 };
 use crate::error::{Error, Result};
 
@@ -33,6 +34,19 @@ pub const FLEXARM_NS: &str = "urn:flexarm:urdf:1";
 /// offsets are in metres, so 1e-9 accepts round-off of hand-typed values and rejects any real
 /// misalignment.
 const COAXIAL_TOL: f64 = 1e-9;
+
+/// `--strict`: a link whose geometry disagrees with its inertial is an error, not a warning.
+static STRICT_GEOMETRY: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+
+/// Makes every URDF loaded from now on refuse a geometry/inertial mismatch (`flexarm
+/// --strict`) instead of warning. A second call is ignored.
+pub fn set_strict_geometry() {
+    let _ = STRICT_GEOMETRY.set(true);
+}
+
+fn strict_geometry() -> bool {
+    STRICT_GEOMETRY.get().copied().unwrap_or(false)
+}
 
 /// Default |u| limit of a voltage drive, V (Quanser's ±10 V DAC).
 const DEFAULT_VOLTAGE_LIMIT: f64 = 10.0;
@@ -165,6 +179,8 @@ struct Extensions {
     gravity: Option<Vector3<f64>>,
     /// `<flexarm:tip link=…>` and its line.
     tip: Option<(String, u32)>,
+    /// `<flexarm:density link=… value=…>`: a link's material density, kg/m³, and its line.
+    densities: HashMap<String, (f64, u32)>,
 }
 
 /// The attributes each extension element may carry (anything else is a typo and an error).
@@ -184,6 +200,7 @@ const MOTOR_ATTRS: &[&str] = &[
 const SPRING_ATTRS: &[&str] = &["joint", "stiffness", "rest_angle"];
 const GRAVITY_ATTRS: &[&str] = &["xyz"];
 const TIP_ATTRS: &[&str] = &["link"];
+const DENSITY_ATTRS: &[&str] = &["link", "value"];
 
 /// Reads the attributes of one extension element, with its name and line in every error.
 struct Attrs<'a, 'b, 'input> {
@@ -289,10 +306,10 @@ impl Extensions {
         {
             let name = n.tag_name().name();
             let el = format!("flexarm:{name} (line {})", xml.line(n));
-            if !["motor", "spring", "gravity", "tip"].contains(&name) {
+            if !["motor", "spring", "gravity", "tip", "density"].contains(&name) {
                 return Err(xml.err(
                     &el,
-                    "unknown extension element: flexarm knows <flexarm:motor>, <flexarm:spring>, <flexarm:gravity> and <flexarm:tip> (see urdf/README.md)",
+                    "unknown extension element: flexarm knows <flexarm:motor>, <flexarm:spring>, <flexarm:gravity>, <flexarm:tip> and <flexarm:density> (see urdf/README.md)",
                 ));
             }
             if n.parent_element() != Some(robot) {
@@ -398,11 +415,25 @@ impl Extensions {
                 ))
             }
         };
+        let mut densities = HashMap::new();
+        for node in ext("density") {
+            let a = Attrs { xml, node };
+            a.check_known(DENSITY_ATTRS)?;
+            let link = a.string("link", "name the <link> whose geometry has this density")?;
+            let rho = a.num("value", "kg/m³", positive, "> 0")?;
+            if let Some((_, first)) = densities.insert(link.clone(), (rho, xml.line(node))) {
+                return Err(xml.err(
+                    &a.el("link"),
+                    format!("link '{link}' has a density already (line {first}); keep one"),
+                ));
+            }
+        }
         Ok(Extensions {
             motors,
             springs,
             gravity,
             tip,
+            densities,
         })
     }
 }
@@ -878,6 +909,24 @@ where
             });
         }
         let tip = self.tip(stages.last().expect("the chain has ≥ 1 stage"))?;
+        for (l, (_, line)) in &self.ext.densities {
+            if !self.links.contains_key(l.as_str()) {
+                return Err(xml.err(
+                    &format!("flexarm:density link= (line {line})"),
+                    format!("no <link name=\"{l}\">: name a link of this file"),
+                ));
+            }
+        }
+        let warnings = self.geometry_warnings()?;
+        if strict_geometry() {
+            if let Some(w) = warnings.first() {
+                return Err(Error::urdf(
+                    self.source,
+                    "collision",
+                    format!("{w} (an error under --strict)"),
+                ));
+            }
+        }
         Ok(ArmDescription {
             source: self.source.to_string(),
             robot_name: xml
@@ -893,6 +942,7 @@ where
                 .unwrap_or(Vector3::new(0.0, 0.0, -STANDARD_GRAVITY)),
             stages,
             tip,
+            warnings,
         })
     }
 
@@ -1052,20 +1102,31 @@ where
     /// The rigid body whose frame is link `name`: that link and every link fixed to it, merged.
     fn body(&self, name: &str) -> Result<BodyDesc> {
         let mut parts = Vec::new();
+        let mut collision = Vec::new();
         for l in &self.link_order {
             let p = &self.placement[l];
-            if p.body != name || !self.xml.has_child("link", l, "inertial") {
+            if p.body != name {
+                continue;
+            }
+            for mut s in self.shapes(self.links[l])? {
+                if let Some(pose) = p.pose {
+                    s.xyz = pose.p + pose.r * s.xyz;
+                    s.rot = pose.r * s.rot;
+                }
+                collision.push(s);
+            }
+            if !self.xml.has_child("link", l, "inertial") {
                 continue;
             }
             let b = body_desc(self.links[l], self.xml)?;
             parts.push(match p.pose {
                 None => b,
-                Some(pose) => BodyDesc {
-                    name: b.name,
-                    mass: b.mass,
-                    com: pose.p + pose.r * b.com,
-                    inertia: pose.r.matrix() * b.inertia * pose.r.matrix().transpose(),
-                },
+                Some(pose) => BodyDesc::new(
+                    &b.name,
+                    b.mass,
+                    pose.p + pose.r * b.com,
+                    pose.r.matrix() * b.inertia * pose.r.matrix().transpose(),
+                ),
             });
         }
         let merged = match parts.len() {
@@ -1075,9 +1136,129 @@ where
             )),
             // A single part is used as read (the shipped SRV02 file loads bit for bit as before).
             1 if parts[0].name == name => parts.pop().unwrap(),
-            _ => merge(name, &parts),
+            _ => BodyDesc::merge(name, &parts),
         };
-        Ok(merged)
+        Ok(BodyDesc {
+            collision,
+            ..merged
+        })
+    }
+
+    /// A link's `<collision>` elements as shapes in the link's frame (meshes read from their
+    /// files, relative to the URDF's folder).
+    fn shapes(&self, link: &urdf_rs::Link) -> Result<Vec<ShapeDesc>> {
+        let mut out = Vec::new();
+        for (k, c) in link.collision.iter().enumerate() {
+            let el = format!(
+                "{}, <collision> #{}",
+                self.xml.el("link", &link.name, &[]),
+                k + 1
+            );
+            let bad = |what: &str, v: f64| {
+                self.xml.err(
+                    &el,
+                    format!("geometry {what} = {v} m: must be a finite number > 0"),
+                )
+            };
+            let pos = |what: &str, v: f64| {
+                if v.is_finite() && v > 0.0 {
+                    Ok(v)
+                } else {
+                    Err(bad(what, v))
+                }
+            };
+            let shape = match &c.geometry {
+                urdf_rs::Geometry::Box { size } => {
+                    for (i, v) in size.0.iter().enumerate() {
+                        pos(&format!("box size[{i}]"), *v)?;
+                    }
+                    Shape::Box {
+                        size: Vector3::from(size.0),
+                    }
+                }
+                urdf_rs::Geometry::Cylinder { radius, length } => Shape::Cylinder {
+                    radius: pos("cylinder radius", *radius)?,
+                    length: pos("cylinder length", *length)?,
+                },
+                urdf_rs::Geometry::Capsule { radius, length } => Shape::Capsule {
+                    radius: pos("capsule radius", *radius)?,
+                    length: pos("capsule length", *length)?,
+                },
+                urdf_rs::Geometry::Sphere { radius } => Shape::Sphere {
+                    radius: pos("sphere radius", *radius)?,
+                },
+                urdf_rs::Geometry::Mesh { filename, scale } => {
+                    let scale = scale.map_or([1.0; 3], |s| s.0);
+                    let (vertices, triangles) = super::mesh::read(filename, self.source, scale)
+                        .map_err(|m| self.xml.err(&el, m))?;
+                    Shape::Mesh {
+                        file: filename.clone(),
+                        vertices,
+                        triangles,
+                    }
+                }
+            };
+            let pose = Pose::of(&c.origin);
+            out.push(ShapeDesc {
+                shape,
+                xyz: pose.p,
+                rot: pose.r,
+                link: link.name.clone(),
+            });
+        }
+        Ok(out)
+    }
+
+    /// For every link with both `<inertial>` and `<collision>`: parry3d's mass properties of
+    /// the geometry at the link's density (`<flexarm:density>`, or mass / volume) against the
+    /// inertial. A mass, COM or inertia that differs by more than [`GEOMETRY_TOL`] is a warning
+    /// naming the link and both values.
+    fn geometry_warnings(&self) -> Result<Vec<String>> {
+        let mut out = Vec::new();
+        for l in &self.link_order {
+            let link = self.links[l];
+            if link.collision.is_empty() || !self.xml.has_child("link", l, "inertial") {
+                continue;
+            }
+            let b = body_desc(link, self.xml)?;
+            let shapes = self.shapes(link)?;
+            let volume: f64 = shapes.iter().map(|s| s.shape.volume()).sum();
+            let (rho, how) = match self.ext.densities.get(*l) {
+                Some((rho, _)) => (*rho, format!("<flexarm:density> {rho} kg/m³")),
+                None => (
+                    b.mass / volume,
+                    format!(
+                        "{:.6e} kg/m³ implied by <mass> {} kg over the geometry's {volume:.6e} m³",
+                        b.mass / volume,
+                        b.mass
+                    ),
+                ),
+            };
+            let Some((m, c, i)) = crate::plant::geometry::mass_properties(&shapes, rho) else {
+                out.push(format!("{}: link '{l}': parry3d cannot compute the mass properties of its <collision> geometry (a mesh that is not closed?); its <inertial> is used as written", self.source));
+                continue;
+            };
+            if let Some(diff) = geometry_mismatch(&b, m, &c, &i) {
+                let d = |m: &Matrix3<f64>| {
+                    format!(
+                        "[{:.6e} {:.6e} {:.6e} | {:.6e} {:.6e} {:.6e}]",
+                        m[(0, 0)],
+                        m[(1, 1)],
+                        m[(2, 2)],
+                        m[(0, 1)],
+                        m[(0, 2)],
+                        m[(1, 2)]
+                    )
+                };
+                out.push(format!(
+                    "{}: link '{l}': its <collision> geometry disagrees with its <inertial> by {diff} (tolerance {:.0} %): the geometry at density {how} gives mass {m:.6} kg, COM [{:.6} {:.6} {:.6}] m, inertia [ixx iyy izz | ixy ixz iyz] {} kg m²; the <inertial> says mass {:.6} kg, COM [{:.6} {:.6} {:.6}] m, inertia {} kg m². Fix the <inertial> or the geometry (the dynamics use the <inertial>)",
+                    self.source,
+                    GEOMETRY_TOL * 100.0,
+                    c.x, c.y, c.z, d(&i), b.mass, b.com.x, b.com.y, b.com.z, d(&b.inertia)
+                ));
+            }
+        }
+        Ok(out)
     }
 
     /// `<flexarm:tip link=…>`: the tip link's frame origin in the last link's frame.
@@ -1105,24 +1286,24 @@ where
     }
 }
 
-/// Combines rigid parts (each in the body frame) into one body: m = Σ mᵢ, c = Σ mᵢ cᵢ / m,
-/// I = Σ [Iᵢ + mᵢ (|dᵢ|² E − dᵢ dᵢᵀ)] with dᵢ = cᵢ − c (parallel-axis theorem, tensor form).
-fn merge(name: &str, parts: &[BodyDesc]) -> BodyDesc {
-    let mass: f64 = parts.iter().map(|b| b.mass).sum();
-    let com = parts
-        .iter()
-        .fold(Vector3::zeros(), |acc, b| acc + b.com * b.mass)
-        / mass;
-    let inertia = parts.iter().fold(Matrix3::zeros(), |acc, b| {
-        let d = b.com - com;
-        acc + b.inertia + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * b.mass
-    });
-    BodyDesc {
-        name: name.to_string(),
-        mass,
-        com,
-        inertia,
-    }
+/// How far a link's geometry may be from its `<inertial>` before the loader warns: 5 %
+/// relative in mass, in the inertia tensor (Frobenius norm) and in the COM (against the radius
+/// of gyration √(tr I / 2m)). Hand-made geometry approximates a real part to a few per cent; a
+/// factor 2 is a unit or formula slip.
+pub const GEOMETRY_TOL: f64 = 0.05;
+
+/// The largest relative difference between `b` and geometry mass properties (m, c, i), as text,
+/// if it exceeds [`GEOMETRY_TOL`].
+fn geometry_mismatch(b: &BodyDesc, m: f64, c: &Vector3<f64>, i: &Matrix3<f64>) -> Option<String> {
+    let gyration = (b.inertia.trace() / (2.0 * b.mass)).sqrt();
+    let worst = [
+        ("mass", (m - b.mass).abs() / b.mass),
+        ("COM", (c - b.com).norm() / gyration),
+        ("inertia", (i - b.inertia).norm() / b.inertia.norm()),
+    ]
+    .into_iter()
+    .fold(("", 0.0), |a, x| if x.1 > a.1 { x } else { a });
+    (worst.1 > GEOMETRY_TOL).then(|| format!("{:.1} % in {}", worst.1 * 100.0, worst.0))
 }
 
 fn rotation(rpy: &urdf_rs::Vec3) -> Rotation3<f64> {
@@ -1178,12 +1359,12 @@ fn body_desc(link: &urdf_rs::Link, xml: &Xml) -> Result<BodyDesc> {
     }
     let r = rotation(&link.inertial.origin.rpy);
     let o = &link.inertial.origin.xyz;
-    Ok(BodyDesc {
-        name: link.name.clone(),
-        mass: m,
-        com: Vector3::new(o[0], o[1], o[2]),
-        inertia: r.matrix() * local * r.matrix().transpose(),
-    })
+    Ok(BodyDesc::new(
+        &link.name,
+        m,
+        Vector3::new(o[0], o[1], o[2]),
+        r.matrix() * local * r.matrix().transpose(),
+    ))
 }
 
 #[cfg(test)]
@@ -1233,13 +1414,8 @@ mod tests {
     /// (tolerance: a few round-offs of O(1) numbers).
     #[test]
     fn merge_is_the_parallel_axis_theorem() {
-        let p = |m: f64, x: f64| BodyDesc {
-            name: "p".into(),
-            mass: m,
-            com: Vector3::new(x, 0.0, 0.0),
-            inertia: Matrix3::zeros(),
-        };
-        let b = merge("b", &[p(1.0, 0.0), p(3.0, 1.0)]);
+        let p = |m: f64, x: f64| BodyDesc::new("p", m, Vector3::new(x, 0.0, 0.0), Matrix3::zeros());
+        let b = BodyDesc::merge("b", &[p(1.0, 0.0), p(3.0, 1.0)]);
         assert_eq!(b.mass, 4.0);
         assert!((b.com.x - 0.75).abs() < 1e-15);
         assert!((b.inertia[(2, 2)] - 0.75).abs() < 1e-14);

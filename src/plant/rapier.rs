@@ -74,8 +74,10 @@
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use rapier3d_f64::math::{Matrix, Pose, Rotation, Vector};
 use rapier3d_f64::prelude::{
-    GenericJointBuilder, JointAxesMask, JointAxis, MassProperties, MultibodyJointHandle,
-    PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
+    CoefficientCombineRule, ColliderBuilder, ColliderHandle, GenericJointBuilder, Group,
+    InteractionGroups, InteractionTestMode, JointAxesMask, JointAxis, MassProperties,
+    MultibodyJointHandle, PairContacts, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
+    SharedShape,
 };
 use serde::{Deserialize, Serialize};
 
@@ -239,6 +241,59 @@ impl RapierOptions {
     }
 }
 
+/// A fixed post the arm can hit: a static box collider in the base (world) frame, built by
+/// `scenario::physics` from `[[plant.end_stops]]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EndStop {
+    /// Link 1's angle y1 at contact, rad (for reports; the geometry decides the contact).
+    pub angle: f64,
+    /// Coefficient of restitution e ∈ [0, 1] of the contact (rapier applies it to a new
+    /// contact's approach velocity at the end of the step: box2d-style restitution).
+    pub restitution: f64,
+    /// Coulomb friction coefficient μ ≥ 0.
+    pub friction: f64,
+    /// The outermost radius from the motor axis at which link 1 meets the post, m (turns
+    /// link 1's overshoot past `angle` into a penetration depth).
+    pub contact_radius: f64,
+    /// The post's centre (m), rotation and half extents (m), base frame.
+    pub centre: Vector3<f64>,
+    pub rot: Rotation3<f64>,
+    pub half: Vector3<f64>,
+}
+
+/// One contact episode between the arm and an end stop: from the first physics step whose
+/// contact carries a normal impulse (or penetrates) to the first step that has neither.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContactEvent {
+    /// Index of the end stop in the scenario's list.
+    pub stop: usize,
+    /// End of the first physics step in contact, s.
+    pub t_start: f64,
+    /// End of the last physics step in contact, s.
+    pub t_end: f64,
+    /// Σ of the normal impulses over the episode, N s.
+    pub impulse: f64,
+    /// Largest normal impulse of one step over its length, N.
+    pub peak_force: f64,
+    /// Deepest penetration, m: link 1's largest overshoot past the stop's angle times
+    /// [`EndStop::contact_radius`] (0 when it never passed it).
+    pub max_penetration: f64,
+    /// ẏ1 at the start of the first contact step, rad/s.
+    pub rate_in: f64,
+    /// ẏ1 at the end of the last contact step, rad/s.
+    pub rate_out: f64,
+    /// Still in contact when the run ended.
+    pub ongoing: bool,
+}
+
+/// Episodes kept in full per run; later ones are counted only, so that logging never
+/// allocates inside the step loop.
+pub const MAX_CONTACT_EVENTS: usize = 4096;
+
+/// Collision groups: the arm's bodies meet the posts and never each other.
+const ARM_GROUP: Group = Group::GROUP_1;
+const STOP_GROUP: Group = Group::GROUP_2;
+
 /// Index of the free angular coordinate of a revolute joint in rapier's 6-DoF layout (AngX:
 /// rapier's revolute frames put the joint axis on their local x).
 const ANG_X: usize = 3;
@@ -312,6 +367,15 @@ pub struct RapierPlant {
     full_pipeline: bool,
     /// Physics step of the current world configuration, s.
     h: f64,
+    /// End stops, their colliders, the arm's colliders (built only when there are stops).
+    stops: Vec<EndStop>,
+    stop_colliders: Vec<ColliderHandle>,
+    arm_colliders: Vec<ColliderHandle>,
+    /// The contact log, the open episode per stop (index into `contacts`), and the episodes
+    /// beyond [`MAX_CONTACT_EVENTS`].
+    contacts: Vec<ContactEvent>,
+    open: Vec<Option<usize>>,
+    contacts_dropped: u64,
 }
 
 impl std::fmt::Debug for RapierPlant {
@@ -424,6 +488,12 @@ impl RapierPlant {
                 .all(|s| s.motor_joint.limits.is_none() && s.flex_joint.limits.is_none()),
             full_pipeline: false,
             h: 0.0,
+            stops: Vec::new(),
+            stop_colliders: Vec::new(),
+            arm_colliders: Vec::new(),
+            contacts: Vec::new(),
+            open: Vec::new(),
+            contacts_dropped: 0,
         };
         plant.build(&zeros(4 * n))?;
         plant.com0 = plant
@@ -437,6 +507,28 @@ impl RapierPlant {
     /// The number of stages N.
     pub fn n_stages(&self) -> usize {
         self.consts.len()
+    }
+
+    /// Adds end stops: every body's `<collision>` geometry becomes a collider (density 0: the
+    /// mass properties stay those of the description) in a group that meets only the posts,
+    /// and each post a static box collider whose restitution and friction win over the arm's
+    /// (combine rule max, the arm's being 0). The world is rebuilt at the current state, and
+    /// every physics step then runs rapier's whole pipeline (collision detection, contact
+    /// constraints). Errors: a body's geometry parry cannot use.
+    pub fn set_end_stops(&mut self, stops: &[EndStop]) -> Result<()> {
+        self.stops = stops.to_vec();
+        if !stops.is_empty() {
+            self.constraint_free = false;
+            self.contacts.reserve(MAX_CONTACT_EVENTS);
+        }
+        let x = self.x.clone();
+        self.build(&x)
+    }
+
+    /// The contact episodes so far (at most [`MAX_CONTACT_EVENTS`]) and how many more there
+    /// were.
+    pub fn contact_log(&self) -> (&[ContactEvent], u64) {
+        (&self.contacts, self.contacts_dropped)
     }
 
     /// Steps through rapier's whole `PhysicsPipeline::step` (`true`) instead of its multibody
@@ -655,6 +747,61 @@ impl RapierPlant {
             parent = link;
         }
 
+        let (mut arm_colliders, mut stop_colliders) = (Vec::new(), Vec::new());
+        if !self.stops.is_empty() {
+            let arm = InteractionGroups::new(ARM_GROUP, STOP_GROUP, InteractionTestMode::And);
+            let post = InteractionGroups::new(STOP_GROUP, ARM_GROUP, InteractionTestMode::And);
+            for (rt, s) in stages.iter().zip(&d.stages) {
+                for (handle, b) in [(rt.hub, &s.hub), (rt.link, &s.link)] {
+                    for sh in &b.collision {
+                        let (pose, shape) = super::geometry::parry_shape(sh).ok_or_else(|| {
+                            Error::urdf(
+                                &d.source,
+                                &format!("link name=\"{}\"><collision", sh.link),
+                                "parry3d refused this mesh (degenerate or empty): fix or remove it",
+                            )
+                        })?;
+                        let c = ColliderBuilder::new(shape)
+                            .position(pose)
+                            .density(0.0)
+                            .friction(0.0)
+                            .restitution(0.0)
+                            .collision_groups(arm)
+                            .build();
+                        arm_colliders.push(world.colliders.insert_with_parent(
+                            c,
+                            handle,
+                            &mut world.bodies,
+                        ));
+                    }
+                }
+            }
+            for e in &self.stops {
+                let body = world.bodies.insert(
+                    RigidBodyBuilder::fixed()
+                        .pose(Pose::from_parts(v3(&e.centre), rot(&e.rot)))
+                        .build(),
+                );
+                let c = ColliderBuilder::new(SharedShape::cuboid(e.half.x, e.half.y, e.half.z))
+                    .restitution(e.restitution)
+                    .restitution_combine_rule(CoefficientCombineRule::Max)
+                    .friction(e.friction)
+                    .friction_combine_rule(CoefficientCombineRule::Max)
+                    .collision_groups(post)
+                    .build();
+                stop_colliders.push(
+                    world
+                        .colliders
+                        .insert_with_parent(c, body, &mut world.bodies),
+                );
+            }
+            for rt in &stages {
+                for b in [rt.hub, rt.link] {
+                    world.bodies[b].recompute_mass_properties_from_colliders(&world.colliders);
+                }
+            }
+        }
+
         // The fixed root is a 6-DoF free root until the first forward kinematics: collapse it
         // now, so that the 2N joint DoFs exist, then set damping, armature, springs and the state.
         {
@@ -715,6 +862,11 @@ impl RapierPlant {
         self.world = world;
         self.stages = stages;
         self.joint = jh;
+        self.arm_colliders = arm_colliders;
+        self.stop_colliders = stop_colliders;
+        self.contacts.clear();
+        self.open = vec![None; self.stops.len()];
+        self.contacts_dropped = 0;
         self.acc_prev.fill(0.0);
         self.h = 0.0;
         self.read_coords();
@@ -757,6 +909,7 @@ impl RapierPlant {
     /// One physics step of length h from time t, with the inputs u held.
     #[inline]
     fn step(&mut self, t: f64, h: f64, u: &[f64]) -> Result<()> {
+        let rate_in = self.x[1];
         if self.h != h {
             self.world.integration_parameters.dt = h;
             self.h = h;
@@ -848,7 +1001,80 @@ impl RapierPlant {
             *a = (v - *a) / h;
         }
         self.write_state();
+        if !self.stops.is_empty() {
+            self.log_contacts(t + h, h, rate_in);
+        }
         Ok(())
+    }
+
+    /// Updates the contact log after a physics step ending at `t` of length `h`; `rate_in` is
+    /// ẏ1 at the step's start. Allocates nothing while fewer than [`MAX_CONTACT_EVENTS`]
+    /// episodes exist (their storage is reserved by `set_end_stops`).
+    fn log_contacts(&mut self, t: f64, h: f64, rate_in: f64) {
+        for k in 0..self.stops.len() {
+            let (mut impulse, mut depth, mut touching) = (0.0f64, 0.0f64, false);
+            for &a in &self.arm_colliders {
+                let Some(pair) = self.world.contact_pair(a, self.stop_colliders[k]) else {
+                    continue;
+                };
+                let PairContacts::Rigid(rigid) = &pair.contacts else {
+                    continue;
+                };
+                for m in rigid.solver_manifolds() {
+                    for pt in &m.points {
+                        impulse += pt.data.impulse;
+                        touching |= pt.data.impulse > 0.0;
+                    }
+                }
+            }
+            // The narrow phase's separations lag (rapier recycles contacts between full
+            // updates), so the depth is geometric: link 1's overshoot past the stop's angle at
+            // the outermost radius where it meets the post.
+            let e = &self.stops[k];
+            let over = e.angle.signum() * (self.x[0] - e.angle);
+            if over > 0.0 {
+                depth = over * e.contact_radius;
+                touching = true;
+            }
+            let rate_out = self.x[1];
+            match (self.open[k], touching) {
+                (None, true) => {
+                    if self.contacts.len() < MAX_CONTACT_EVENTS {
+                        self.open[k] = Some(self.contacts.len());
+                        self.contacts.push(ContactEvent {
+                            stop: k,
+                            t_start: t,
+                            t_end: t,
+                            impulse,
+                            peak_force: impulse / h,
+                            max_penetration: depth,
+                            rate_in,
+                            rate_out,
+                            ongoing: true,
+                        });
+                    } else {
+                        self.contacts_dropped += 1;
+                        self.open[k] = Some(usize::MAX);
+                    }
+                }
+                (Some(i), true) => {
+                    if let Some(e) = self.contacts.get_mut(i) {
+                        e.t_end = t;
+                        e.impulse += impulse;
+                        e.peak_force = e.peak_force.max(impulse / h);
+                        e.max_penetration = e.max_penetration.max(depth);
+                        e.rate_out = rate_out;
+                    }
+                }
+                (Some(i), false) => {
+                    if let Some(e) = self.contacts.get_mut(i) {
+                        e.ongoing = false;
+                    }
+                    self.open[k] = None;
+                }
+                (None, false) => {}
+            }
+        }
     }
 }
 
@@ -879,5 +1105,9 @@ impl Plant for RapierPlant {
 
     fn advance(&mut self, t0: f64, dt: f64, u: &[f64]) -> Result<()> {
         RapierPlant::advance(self, t0, dt, u)
+    }
+
+    fn contacts(&self) -> (&[ContactEvent], u64) {
+        self.contact_log()
     }
 }

@@ -123,8 +123,45 @@ pub fn metrics_json(scenario: &Scenario, plant: &str, out: &RunOutput) -> String
         map.insert("stiff_f_evals".into(), st.f_evals.into());
         map.insert("stiff_handover_s".into(), log.handover.into());
     }
+    if let Some((log, dropped)) = &out.contacts {
+        let max = |f: fn(&crate::plant::ContactEvent) -> f64| log.iter().map(f).fold(0.0, f64::max);
+        map.insert("contacts".into(), (log.len() as u64 + dropped).into());
+        map.insert(
+            "contact_first_s".into(),
+            log.first().map(|e| e.t_start).into(),
+        );
+        map.insert(
+            "contact_max_penetration_m".into(),
+            max(|e| e.max_penetration).into(),
+        );
+        map.insert("contact_max_impulse_ns".into(), max(|e| e.impulse).into());
+        map.insert("contact_peak_force_n".into(), max(|e| e.peak_force).into());
+    }
     serde_json::to_string_pretty(&serde_json::Value::Object(map)).expect("JSON map serialises")
         + "\n"
+}
+
+/// `contacts.csv`: one row per contact episode with an end stop (`docs/OUTPUTS.md`): SI units,
+/// rates in rad/s, the stop's index in `[[plant.end_stops]]`.
+pub fn contacts_csv(log: &[crate::plant::ContactEvent]) -> String {
+    let mut s = String::from(
+        "stop,t_start_s,t_end_s,impulse_ns,peak_force_n,max_penetration_m,rate_in_rad_s,rate_out_rad_s,ongoing\n",
+    );
+    for e in log {
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{}\n",
+            e.stop,
+            e.t_start,
+            e.t_end,
+            e.impulse,
+            e.peak_force,
+            e.max_penetration,
+            e.rate_in,
+            e.rate_out,
+            e.ongoing
+        ));
+    }
+    s
 }
 
 /// The run's folder `<out>/<scenario name>[-<plant>]` ([`Scenario::output_name`]).
@@ -171,6 +208,9 @@ pub fn write_run(
         put("metrics.json", metrics_json(scenario, plant, out))?;
         if let Some(log) = &out.solver {
             put("steps.csv", crate::sim::stiff::steps_csv(log))?;
+        }
+        if let Some((log, _)) = &out.contacts {
+            put("contacts.csv", contacts_csv(log))?;
         }
         if plots && !out.trajectory.is_empty() {
             let title = format!("{} ({plant})", scenario.spec.name);

@@ -58,16 +58,16 @@ impl Scenario {
         self.arm.stages[0].lumped()
     }
 
-    /// The true lumped parameters of the simulated (single-stage) arm (stiffness scaled).
+    /// The true lumped parameters of the simulated (single-stage) arm (stiffness scaled, and
+    /// the payload merged into the link).
     pub fn true_params(&self) -> ArmParams {
-        self.nominal_params()
-            .with_stiffness_scale(self.spec.plant.stiffness_scale)
+        self.true_arm.stages[0].lumped()
     }
 
-    /// The true arm: the URDF's, with every stage's stiffness scaled by the scenario.
+    /// The true arm: the URDF's, with the scenario's stiffness scale, payload, tilt and flex
+    /// range ([`super::physics`]).
     pub fn true_arm(&self) -> ArmDescription {
-        self.arm
-            .with_stiffness_scale(self.spec.plant.stiffness_scale)
+        self.true_arm.clone()
     }
 
     /// The paper's 4-state plant with the true parameters (single-stage arms).
@@ -83,10 +83,14 @@ impl Scenario {
     /// `[plant.rapier]`.
     pub fn rapier_plant(&self) -> Result<RapierPlant> {
         RapierPlant::new(
-            &self.true_arm(),
+            &self.true_arm,
             &self.disturbances,
             self.spec.plant.rapier.clone(),
         )
+        .and_then(|mut p| {
+            p.set_end_stops(&self.physics.end_stops)?;
+            Ok(p)
+        })
     }
 
     /// The analytic N-stage chain plant with the true arm (any arm).
@@ -101,7 +105,7 @@ impl Scenario {
     /// The plant named by `plant.kind`.
     pub fn plant(&self) -> Result<Box<dyn Plant>> {
         match self.spec.plant.kind {
-            PlantKind::Analytic => match AnalyticModel::for_arm(&self.arm) {
+            PlantKind::Analytic => match AnalyticModel::for_arm(&self.true_arm) {
                 AnalyticModel::FourState => Ok(Box::new(self.analytic_plant())),
                 AnalyticModel::Chain => Ok(Box::new(self.chain_plant()?)),
             },
@@ -125,9 +129,9 @@ impl Scenario {
     }
 }
 
-/// The articulated-body model of the true arm, when a run needs it: the analytic plant of an
-/// arm the 4-state model does not describe, or the tip kinematics of a chain. Built (and its
-/// description checked) once at resolution.
+/// The articulated-body model of the true arm `arm` (stiffness scaled, payload, tilt), when a
+/// run needs it: the analytic plant of an arm the 4-state model does not describe, or the tip
+/// kinematics of a chain. Built (and its description checked) once at resolution.
 pub(super) fn chain_model(
     arm: &ArmDescription,
     spec: &ScenarioSpec,
@@ -138,8 +142,7 @@ pub(super) fn chain_model(
     if !needed {
         return Ok(None);
     }
-    let true_arm = arm.with_stiffness_scale(spec.plant.stiffness_scale);
-    Ok(Some(Arc::new(ChainModel::new(&true_arm)?)))
+    Ok(Some(Arc::new(ChainModel::new(arm)?)))
 }
 
 /// The plant can be built for this scenario (checked at resolution, so that a bad pairing
@@ -361,7 +364,7 @@ pub(super) fn run(sc: &Scenario, progress: &mut dyn FnMut(u64)) -> Result<RunOut
     };
     let c = ctrl.as_ref();
     Ok(match (sc.spec.plant.kind, sc.sim.coupling) {
-        (PlantKind::Analytic, coupling) => match AnalyticModel::for_arm(&sc.arm) {
+        (PlantKind::Analytic, coupling) => match AnalyticModel::for_arm(&sc.true_arm) {
             AnalyticModel::FourState => {
                 let mut p = sc.analytic_plant();
                 match coupling {
@@ -392,7 +395,13 @@ pub(super) fn run(sc: &Scenario, progress: &mut dyn FnMut(u64)) -> Result<RunOut
             }
         },
         (PlantKind::Rapier, Coupling::Sampled) => {
-            sim::run_sampled(&mut sc.rapier_plant()?, c, inputs, &sc.sim, progress)
+            let mut p = sc.rapier_plant()?;
+            let mut out = sim::run_sampled(&mut p, c, inputs, &sc.sim, progress);
+            if !sc.physics.end_stops.is_empty() {
+                let (log, dropped) = p.contact_log();
+                out.contacts = Some((log.to_vec(), dropped));
+            }
+            out
         }
         // resolve() turns a continuous coupling on any other plant into a sampled one.
         (PlantKind::Rapier, Coupling::Continuous) => {

@@ -12,6 +12,7 @@
 
 pub mod factory;
 pub mod files;
+pub mod physics;
 mod resolve;
 pub mod spec;
 
@@ -59,6 +60,11 @@ pub struct Scenario {
     pub notes: Vec<String>,
     /// The arm as its URDF describes it (the controllers' nominal model).
     pub arm: ArmDescription,
+    /// The simulated arm: `arm` with the scenario's stiffness scale, payload, tilt and flex
+    /// range (`physics::true_arm`).
+    pub true_arm: ArmDescription,
+    /// Contacts the rapier plant adds (end stops).
+    pub physics: physics::Physics,
     /// One reference per stage (xd ≡ 0 where the file gives none).
     pub references: Vec<Reference>,
     /// Whether the file gives a reference (tracking), so that a tip-position error exists.

@@ -79,9 +79,31 @@ impl Scenario {
         let arm = resolve_arm(&mut spec.plant, &c, dir)?;
         let n = arm.n_stages();
         let disturbances = resolve_plant(&mut spec.plant, &c, n)?;
+        let true_arm = super::physics::true_arm(&arm, &spec.plant, &c)?;
+        let physics = super::physics::Physics {
+            end_stops: super::physics::end_stops(&true_arm, &spec.plant.end_stops, &c)?,
+        };
+        if spec.plant.kind == PlantKind::Analytic {
+            let field = if !spec.plant.end_stops.is_empty() {
+                Some("plant.end_stops")
+            } else if spec.plant.flex_range_deg.is_some() {
+                Some("plant.flex_range_deg")
+            } else {
+                None
+            };
+            if let Some(field) = field {
+                return Err(c.bad(
+                    field,
+                    "contacts and mechanical stops exist only in the physics engine, and the analytic model has no approximation of them: set plant.kind = \"rapier\" (or run with --plant rapier)".into(),
+                ));
+            }
+        }
+        for w in &arm.warnings {
+            notes.push(format!("plant.urdf: {w}"));
+        }
         let (references, has_reference) = resolve_references(&spec, &c, n)?;
         let sim = resolve_timing(&spec, &c, &arm)?;
-        let chain = factory::chain_model(&arm, &spec)?;
+        let chain = factory::chain_model(&true_arm, &spec)?;
         let file_plant = file_spec.plant.kind;
         let scenario = Scenario {
             spec,
@@ -91,6 +113,8 @@ impl Scenario {
             file_spec,
             notes,
             arm,
+            true_arm,
+            physics,
             references,
             has_reference,
             disturbances,

@@ -11,6 +11,8 @@ use crate::metrics::MetricsConfig;
 use crate::plant::RapierOptions;
 use crate::sim::{Coupling, CtrlIntegrator, OnEscape};
 
+pub use super::physics::{EndStopSpec, PayloadSpec, TiltSpec};
+
 /// Value of `plant.urdf` that means the URDF embedded in the binary (identical to
 /// `urdf/srv02_rotflex.urdf`).
 pub const BUILTIN_URDF: &str = "builtin";
@@ -143,6 +145,22 @@ pub struct PlantSpec {
     /// Options of the rapier plant (`[plant.rapier]`; ignored by the analytic plant). Every
     /// field and its default is documented on `plant::RapierOptions`.
     pub rapier: RapierOptions,
+    /// A payload fixed to a link, unknown to the controller (`[plant.payload]`, see
+    /// [`PayloadSpec`]). Default: none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub payload: Option<PayloadSpec>,
+    /// The base tilted (`[plant.tilt]`, see [`TiltSpec`]): gravity acts on the links'
+    /// off-axis centres of mass. Default: none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tilt: Option<TiltSpec>,
+    /// End stops link 1 hits (`[[plant.end_stops]]`, see [`EndStopSpec`]; rapier plant
+    /// only). Default: none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub end_stops: Vec<EndStopSpec>,
+    /// The flexible joints' mechanical range, degrees: stops at ±range from the spring's rest
+    /// angle (rapier joint limits; rapier plant only). Default: none (unlimited).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub flex_range_deg: Option<f64>,
 }
 
 impl Default for PlantSpec {
@@ -155,6 +173,10 @@ impl Default for PlantSpec {
             disturbance: DisturbanceSpec::default(),
             disturbances: Vec::new(),
             rapier: RapierOptions::default(),
+            payload: None,
+            tilt: None,
+            end_stops: Vec::new(),
+            flex_range_deg: None,
         }
     }
 }

@@ -181,6 +181,9 @@ pub struct RunOutput {
     pub first_escape: Option<EscapeInfo>,
     /// The stiff integrator's step log, for runs with `timing.integrator = "stiff"`.
     pub solver: Option<SolverLog>,
+    /// The contact episodes with end stops (rapier plant with `[[plant.end_stops]]`; `None`
+    /// otherwise), and how many more episodes were not kept.
+    pub contacts: Option<(Vec<crate::plant::ContactEvent>, u64)>,
     /// The controller's name ([`Controller::name`]).
     pub controller: &'static str,
     /// The controller's law and tuning ([`Controller::describe`]), for reports.
@@ -200,6 +203,7 @@ impl RunOutput {
             bands: None,
             first_escape: None,
             solver: None,
+            contacts: None,
             controller: "",
             description: Default::default(),
         }
@@ -563,6 +567,7 @@ impl<'t, const S: usize> Books<'t, S> {
             bands: self.bands,
             first_escape: self.first_escape,
             solver: None,
+            contacts: None,
             controller: self.controller,
             description: self.description,
         }

@@ -957,15 +957,48 @@ fn xyz(v: [f64; 3]) -> String {
 }
 
 fn inertial_link(w: &mut String, name: &str, mass: f64, com: [f64; 3], i: [f64; 3]) {
+    let geometry = inertia_geometry(mass, i)
+        .map(|g| {
+            let shape = format!(
+                "<origin xyz=\"{}\" rpy=\"0 0 0\"/>\n      <geometry>{g}</geometry>",
+                xyz(com)
+            );
+            format!("\n    <visual>\n      {shape}\n    </visual>\n    <collision>\n      {shape}\n    </collision>")
+        })
+        .unwrap_or_default();
     let _ = writeln!(
         w,
-        "  <link name=\"{name}\">\n    <inertial>\n      <origin xyz=\"{}\" rpy=\"0 0 0\"/>\n      <mass value=\"{}\"/>\n      <inertia ixx=\"{}\" ixy=\"0\" ixz=\"0\" iyy=\"{}\" iyz=\"0\" izz=\"{}\"/>\n    </inertial>\n  </link>",
+        "  <link name=\"{name}\">\n    <inertial>\n      <origin xyz=\"{}\" rpy=\"0 0 0\"/>\n      <mass value=\"{}\"/>\n      <inertia ixx=\"{}\" ixy=\"0\" ixz=\"0\" iyy=\"{}\" iyz=\"0\" izz=\"{}\"/>\n    </inertial>{geometry}\n  </link>",
         xyz(com),
         num(mass),
         num(i[0]),
         num(i[1]),
         num(i[2])
     );
+}
+
+/// The solid of uniform density with mass `mass` (kg) and principal moments `i` (kg m², about
+/// its centre, along x, y, z) that the generator writes as a link's `<collision>` and
+/// `<visual>` geometry, so that geometry and inertial agree exactly: a sphere of radius
+/// √(5I/2m) when the three moments are equal, else the box whose edges are
+/// a_x = √(6(Iyy + Izz − Ixx)/m) (and cyclic), the inverse of I_xx = m(a_y² + a_z²)/12 (the
+/// "equivalent inertia box"). `None` when the moments break the triangle inequality
+/// (I_xx < I_yy + I_zz, …), which no solid can have.
+pub fn inertia_geometry(mass: f64, i: [f64; 3]) -> Option<String> {
+    if i[0] == i[1] && i[1] == i[2] {
+        return Some(format!(
+            "<sphere radius=\"{}\"/>",
+            num((2.5 * i[0] / mass).sqrt())
+        ));
+    }
+    let side = |a: f64, b: f64, c: f64| {
+        let s2 = 6.0 * (b + c - a) / mass;
+        (s2 > 0.0).then(|| s2.sqrt())
+    };
+    let x = side(i[0], i[1], i[2])?;
+    let y = side(i[1], i[2], i[0])?;
+    let z = side(i[2], i[0], i[1])?;
+    Some(format!("<box size=\"{}\"/>", xyz([x, y, z])))
 }
 
 fn fixed_joint(w: &mut String, name: &str, parent: &str, child: &str, at: [f64; 3]) {
