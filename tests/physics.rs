@@ -6,7 +6,7 @@ use std::f64::consts::PI;
 use std::path::Path;
 
 use flexarm::model::ArmDescription;
-use flexarm::scenario::{PlantKind, Scenario};
+use flexarm::scenario::Scenario;
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -129,7 +129,16 @@ fn end_stop_stops_the_link_and_rebounds_at_e() {
         let (log, dropped) = out.contacts.as_ref().unwrap();
         assert_eq!(*dropped, 0);
         assert!(!log.is_empty(), "e = {e}: no contact");
-        for c in log.iter().filter(|c| !c.ongoing && c.rate_in > 0.1) {
+        // Impacts: approach above 0.1 rad/s (slower episodes are the link settling against
+        // the post), ended, except at e = 0, where the one impact never ends (a dead stop; its
+        // rate_out is ẏ1 at the run's end). For e = 0 "5 % of e" would be no tolerance at all:
+        // the rebound must then stay below 5e-4 of the impact rate (rapier gives exactly 0).
+        let impacts: Vec<_> = log
+            .iter()
+            .filter(|c| c.rate_in > 0.1 && (!c.ongoing || e == 0.0))
+            .collect();
+        assert!(!impacts.is_empty(), "e = {e}: no impact in {log:?}");
+        for c in impacts {
             let ratio = -c.rate_out / c.rate_in;
             assert!(
                 (ratio - e).abs() <= 0.05 * e.max(0.01),
@@ -219,7 +228,6 @@ fn analytic_plant_refuses_contacts_with_the_field() {
             .to_string();
         assert!(err.contains(field) && err.contains("rapier"), "{err}");
     }
-    let _ = PlantKind::Rapier;
 }
 
 /// A URDF whose link inertial is twice what its box geometry gives gets a warning naming the

@@ -871,14 +871,19 @@ where
     fn build(self) -> Result<ArmDescription> {
         let xml = self.xml;
         let chain = self.chain()?;
+        // Each link's shapes, read once (a mesh is a file read).
+        let mut shapes = HashMap::new();
+        for l in &self.link_order {
+            shapes.insert(*l, self.shapes(self.links[l])?);
+        }
         let mut stages = Vec::with_capacity(chain.len() / 2);
         for pair in chain.chunks(2) {
             let (mj, fj) = (pair[0], pair[1]);
             let motor = self.joint_desc(mj)?;
             let flex = self.joint_desc(fj)?;
             check_coaxial(&motor, &flex, xml)?;
-            let hub = self.body(&motor.child)?;
-            let link = self.body(&flex.child)?;
+            let hub = self.body(&motor.child, &shapes)?;
+            let link = self.body(&flex.child, &shapes)?;
             let beq = self.damping(mj)?;
             let flex_damping = self.damping(fj)?;
             for (b, axis, j) in [(&hub, &motor.axis, mj), (&link, &flex.axis, fj)] {
@@ -917,7 +922,7 @@ where
                 ));
             }
         }
-        let warnings = self.geometry_warnings()?;
+        let warnings = self.geometry_warnings(&shapes)?;
         if strict_geometry() {
             if let Some(w) = warnings.first() {
                 return Err(Error::urdf(
@@ -1100,7 +1105,8 @@ where
     }
 
     /// The rigid body whose frame is link `name`: that link and every link fixed to it, merged.
-    fn body(&self, name: &str) -> Result<BodyDesc> {
+    /// `shapes`: every link's collision shapes in its own frame ([`Loader::shapes`]).
+    fn body(&self, name: &str, shapes: &HashMap<&str, Vec<ShapeDesc>>) -> Result<BodyDesc> {
         let mut parts = Vec::new();
         let mut collision = Vec::new();
         for l in &self.link_order {
@@ -1108,7 +1114,7 @@ where
             if p.body != name {
                 continue;
             }
-            for mut s in self.shapes(self.links[l])? {
+            for mut s in shapes[l].iter().cloned() {
                 if let Some(pose) = p.pose {
                     s.xyz = pose.p + pose.r * s.xyz;
                     s.rot = pose.r * s.rot;
@@ -1213,7 +1219,7 @@ where
     /// the geometry at the link's density (`<flexarm:density>`, or mass / volume) against the
     /// inertial. A mass, COM or inertia that differs by more than [`GEOMETRY_TOL`] is a warning
     /// naming the link and both values.
-    fn geometry_warnings(&self) -> Result<Vec<String>> {
+    fn geometry_warnings(&self, shapes: &HashMap<&str, Vec<ShapeDesc>>) -> Result<Vec<String>> {
         let mut out = Vec::new();
         for l in &self.link_order {
             let link = self.links[l];
@@ -1221,7 +1227,7 @@ where
                 continue;
             }
             let b = body_desc(link, self.xml)?;
-            let shapes = self.shapes(link)?;
+            let shapes = &shapes[l];
             let volume: f64 = shapes.iter().map(|s| s.shape.volume()).sum();
             let (rho, how) = match self.ext.densities.get(*l) {
                 Some((rho, _)) => (*rho, format!("<flexarm:density> {rho} kg/m³")),
@@ -1234,7 +1240,7 @@ where
                     ),
                 ),
             };
-            let Some((m, c, i)) = crate::plant::geometry::mass_properties(&shapes, rho) else {
+            let Some((m, c, i)) = crate::plant::geometry::mass_properties(shapes, rho) else {
                 out.push(format!("{}: link '{l}': parry3d cannot compute the mass properties of its <collision> geometry (a mesh that is not closed?); its <inertial> is used as written", self.source));
                 continue;
             };

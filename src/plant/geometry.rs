@@ -6,53 +6,46 @@
 //! Conventions (URDF): a box is centred on its frame; a cylinder's and a capsule's axis is the
 //! frame's z; parry puts them on y, so they are turned by +90° about x here.
 
-use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Vector3};
 use rapier3d_f64::math::{Pose, Rotation, Vector};
 use rapier3d_f64::parry::mass_properties::MassProperties;
 use rapier3d_f64::parry::shape::SharedShape;
 
+use super::rapier::{rot, v3};
 use crate::model::arm::{Shape, ShapeDesc};
-
-fn v3(v: &Vector3<f64>) -> Vector {
-    Vector::new(v.x, v.y, v.z)
-}
-
-fn rot(r: &Rotation3<f64>) -> Rotation {
-    let q = UnitQuaternion::from_rotation_matrix(r);
-    Rotation::from_xyzw(q.i, q.j, q.k, q.w).normalize()
-}
 
 /// parry's y-axis shapes (cylinder, capsule) turned so that their axis is the frame's z.
 fn y_to_z() -> Rotation {
     Rotation::from_rotation_arc(Vector::Y, Vector::Z)
 }
 
+/// The pose of parry's form of `s` in the body frame (the URDF pose, turned for the y-axis
+/// shapes).
+fn parry_pose(s: &ShapeDesc) -> Pose {
+    let pose = Pose::from_parts(v3(&s.xyz), rot(&s.rot));
+    match s.shape {
+        Shape::Cylinder { .. } | Shape::Capsule { .. } => {
+            pose * Pose::from_parts(Vector::ZERO, y_to_z())
+        }
+        _ => pose,
+    }
+}
+
 /// The parry shape of `s` and its pose in the body frame (`None` for a mesh parry refuses:
 /// fewer than one triangle, or degenerate).
 pub(crate) fn parry_shape(s: &ShapeDesc) -> Option<(Pose, SharedShape)> {
-    let pose = Pose::from_parts(v3(&s.xyz), rot(&s.rot));
-    let axial = Pose::from_parts(Vector::ZERO, y_to_z());
-    Some(match &s.shape {
-        Shape::Box { size } => (
-            pose,
-            SharedShape::cuboid(size.x / 2.0, size.y / 2.0, size.z / 2.0),
-        ),
-        Shape::Sphere { radius } => (pose, SharedShape::ball(*radius)),
-        Shape::Cylinder { radius, length } => {
-            (pose * axial, SharedShape::cylinder(length / 2.0, *radius))
-        }
-        Shape::Capsule { radius, length } => {
-            (pose * axial, SharedShape::capsule_y(length / 2.0, *radius))
-        }
+    let shape = match &s.shape {
+        Shape::Box { size } => SharedShape::cuboid(size.x / 2.0, size.y / 2.0, size.z / 2.0),
+        Shape::Sphere { radius } => SharedShape::ball(*radius),
+        Shape::Cylinder { radius, length } => SharedShape::cylinder(length / 2.0, *radius),
+        Shape::Capsule { radius, length } => SharedShape::capsule_y(length / 2.0, *radius),
         Shape::Mesh {
             vertices,
             triangles,
             ..
-        } => (
-            pose,
-            SharedShape::trimesh(vertices.iter().map(v3).collect(), triangles.clone()).ok()?,
-        ),
-    })
+        } => SharedShape::trimesh(vertices.iter().map(v3).collect(), triangles.clone()).ok()?,
+    };
+    Some((parry_pose(s), shape))
 }
 
 /// Mass properties of a set of shapes at uniform `density` (kg/m³), body frame: mass (kg),
@@ -66,7 +59,6 @@ pub fn mass_properties(
 ) -> Option<(f64, Vector3<f64>, Matrix3<f64>)> {
     let mut total = MassProperties::default();
     for s in shapes {
-        let (pose, shape) = parry_shape(s)?;
         let mp = match &s.shape {
             // parry's trimesh mass properties treat it as a closed solid only through
             // `from_trimesh` (a TriMesh shape reports zero mass).
@@ -79,9 +71,9 @@ pub fn mass_properties(
                 &vertices.iter().map(v3).collect::<Vec<_>>(),
                 triangles,
             ),
-            _ => shape.mass_properties(density),
+            _ => parry_shape(s)?.1.mass_properties(density),
         };
-        total += mp.transform_by(&pose);
+        total += mp.transform_by(&parry_pose(s));
     }
     let m = total.mass();
     if !(m > 0.0) {
@@ -100,6 +92,7 @@ pub fn mass_properties(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Rotation3;
 
     fn at(shape: Shape, xyz: [f64; 3]) -> ShapeDesc {
         ShapeDesc {

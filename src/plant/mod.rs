@@ -39,11 +39,6 @@ pub trait Plant: Send {
     /// plant's own and is evaluated inside the interval as the plant's integrator requires.
     /// `t0` comes from the simulator's integer tick clock.
     fn advance(&mut self, t0: f64, dt: f64, u: &[f64]) -> Result<()>;
-    /// The contact episodes with end stops so far and how many more were not kept (only the
-    /// rapier plant has contacts).
-    fn contacts(&self) -> (&[ContactEvent], u64) {
-        (&[], 0)
-    }
 }
 
 /// A plant whose dynamics are an explicit ODE ẋ = f(t, x, u), so that the continuous coupling

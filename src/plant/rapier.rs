@@ -389,11 +389,11 @@ impl std::fmt::Debug for RapierPlant {
     }
 }
 
-fn v3(v: &Vector3<f64>) -> Vector {
+pub(super) fn v3(v: &Vector3<f64>) -> Vector {
     Vector::new(v.x, v.y, v.z)
 }
 
-fn rot(r: &Rotation3<f64>) -> Rotation {
+pub(super) fn rot(r: &Rotation3<f64>) -> Rotation {
     let q = nalgebra::UnitQuaternion::from_rotation_matrix(r);
     Rotation::from_xyzw(q.i, q.j, q.k, q.w).normalize()
 }
@@ -515,7 +515,11 @@ impl RapierPlant {
     /// (combine rule max, the arm's being 0). The world is rebuilt at the current state, and
     /// every physics step then runs rapier's whole pipeline (collision detection, contact
     /// constraints). Errors: a body's geometry parry cannot use.
+    /// Without stops (and none before) it does nothing.
     pub fn set_end_stops(&mut self, stops: &[EndStop]) -> Result<()> {
+        if stops.is_empty() && self.stops.is_empty() {
+            return Ok(());
+        }
         self.stops = stops.to_vec();
         if !stops.is_empty() {
             self.constraint_free = false;
@@ -794,11 +798,6 @@ impl RapierPlant {
                         .colliders
                         .insert_with_parent(c, body, &mut world.bodies),
                 );
-            }
-            for rt in &stages {
-                for b in [rt.hub, rt.link] {
-                    world.bodies[b].recompute_mass_properties_from_colliders(&world.colliders);
-                }
             }
         }
 
@@ -1105,9 +1104,5 @@ impl Plant for RapierPlant {
 
     fn advance(&mut self, t0: f64, dt: f64, u: &[f64]) -> Result<()> {
         RapierPlant::advance(self, t0, dt, u)
-    }
-
-    fn contacts(&self) -> (&[ContactEvent], u64) {
-        self.contact_log()
     }
 }

@@ -79,13 +79,6 @@ pub struct Physics {
     pub end_stops: Vec<EndStop>,
 }
 
-impl Physics {
-    /// Whether the scenario needs the rapier plant (contacts, constraints).
-    pub fn needs_rapier(&self) -> bool {
-        !self.end_stops.is_empty()
-    }
-}
-
 /// The true arm: `arm` with its stiffness scaled, then the payload, the tilt and the flex
 /// range applied. Every number is checked (the error names the field). Without any of them
 /// the result is `arm.with_stiffness_scale(scale)`, bit for bit.

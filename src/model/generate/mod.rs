@@ -984,7 +984,7 @@ fn inertial_link(w: &mut String, name: &str, mass: f64, com: [f64; 3], i: [f64; 
 /// a_x = √(6(Iyy + Izz − Ixx)/m) (and cyclic), the inverse of I_xx = m(a_y² + a_z²)/12 (the
 /// "equivalent inertia box"). `None` when the moments break the triangle inequality
 /// (I_xx < I_yy + I_zz, …), which no solid can have.
-pub fn inertia_geometry(mass: f64, i: [f64; 3]) -> Option<String> {
+fn inertia_geometry(mass: f64, i: [f64; 3]) -> Option<String> {
     if i[0] == i[1] && i[1] == i[2] {
         return Some(format!(
             "<sphere radius=\"{}\"/>",
