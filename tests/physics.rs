@@ -259,3 +259,52 @@ fn geometry_inertial_mismatch_is_a_warning_naming_the_link() {
     let f = |v: f64| format!("{v:.6e}");
     assert!(w.contains(&f(i[2])) && w.contains(&f(2.0 * i[2])), "{w}");
 }
+
+/// A stop between two links of a chain: on the 2-stage 2DSFL, a post fixed to link 1 at
+/// y2 = 15° (link 2's angle relative to link 1), link 2 driven into it (0.3 A on motor 2,
+/// starting at 60 deg/s relative) while link 1 turns (from 90 deg/s, motor 1 unpowered). The
+/// restitution acts on the relative normal velocity at the contact point, which is ẏ2 times
+/// the radius (the post turns with link 1), so every impact rebounds at e times its relative
+/// approach rate (5 %, as for the base's stop; measured 0.5004 and 0.5005); link 2 ends at
+/// rest against it within 0.5 mm of penetration (measured 7e-6 m), while link 1, which
+/// carries the post, has turned by more than 5°, so the stop is not a fixed one.
+#[test]
+fn end_stop_between_chain_links_stops_link_2_relative_to_link_1() {
+    let e = 0.5;
+    let text = format!(
+        "name = \"chain_stop\"\n[plant]\nkind = \"rapier\"\nurdf = \"urdf/quanser_2dsfl.urdf\"\n\
+         initial_state_deg = [0, 90, 0, 90, 0, 60, 0, 60]\n\
+         [[plant.end_stops]]\nangle_deg = 15.0\nrestitution = {e}\nstage = 2\n\
+         [controller]\nkind = \"open_loop\"\n\
+         [[controller.profile]]\nkind = \"constant\"\nvalue = 0.0\n\
+         [[controller.profile]]\nkind = \"constant\"\nvalue = 0.3\n\
+         [timing]\ncoupling = \"sampled\"\nperiod_s = 1e-4\nduration_s = 1.5\n\
+         [output]\nrecord_every_s = 1e-4\n"
+    );
+    let sc = Scenario::from_str(&text, "chain_stop", root(), "chain_stop").unwrap();
+    let out = sc.run(&mut |_| {}).unwrap();
+    assert!(out.stopped.is_none());
+    let (log, dropped) = out.contacts.as_ref().unwrap();
+    assert_eq!(*dropped, 0);
+    let impacts: Vec<_> = log
+        .iter()
+        .filter(|c| c.rate_in > 0.1 && !c.ongoing)
+        .collect();
+    assert!(!impacts.is_empty(), "no impact in {log:?}");
+    for c in &impacts {
+        let ratio = -c.rate_out / c.rate_in;
+        assert!(
+            (ratio - e).abs() <= 0.05 * e,
+            "rebound ratio {ratio} at t = {} ({c:?})",
+            c.t_start
+        );
+    }
+    let (y1, y2) = (&out.trajectory.stages[0].y, &out.trajectory.stages[1].y);
+    let reach = sc.physics.end_stops[0].contact_radius;
+    let over = (y2.iter().fold(f64::MIN, |a, &b| a.max(b)) - 15f64.to_radians()) * reach;
+    assert!(over < 5e-4, "{over} m past the stop");
+    let rest = y2.last().unwrap().to_degrees();
+    assert!((rest - 15.0).abs() < 0.1, "link 2 rests at {rest} deg");
+    let y1_end = y1.last().unwrap().to_degrees();
+    assert!(y1_end.abs() > 5.0, "link 1 did not turn: {y1_end} deg");
+}

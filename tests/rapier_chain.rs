@@ -145,6 +145,7 @@ impl Chain {
                     },
                     motor: self.motor(),
                     beq: self.beq,
+                    coulomb: flexarm::model::CoulombFriction::NONE,
                     flex_damping: self.bf,
                     stiffness: self.k,
                     rest_angle: 0.0,

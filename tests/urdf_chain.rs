@@ -68,6 +68,7 @@ fn srv02_as_before() -> ArmDescription {
                 input_limit: 10.0,
             },
             beq: 0.015,
+            coulomb: flexarm::model::CoulombFriction::NONE,
             flex_damping: 0.0,
             stiffness: 1.3,
             rest_angle: 0.0,

@@ -9,7 +9,8 @@ use crate::model::Disturbance;
 /// The generalized forces Q (N m, 2N) on the DoFs q = [θ0, α0, θ1, α1, …] for the motor
 /// inputs u (N, in V or A per the stage's drive) at time t (s):
 /// ```text
-/// Q(2j)   = τm,j(uj, θ̇j) − Beq,j θ̇j                    (motor DoF: `MotorDesc::torque`)
+/// Q(2j)   = τm,j(uj, θ̇j) − Beq,j θ̇j − Fc,j tanh(θ̇j/ωs,j)  (motor DoF: `MotorDesc::torque`,
+///                                                        `CoulombFriction`)
 /// Q(2j+1) = −Kj (αj − αj0) − Bf,j α̇j                   (flex DoF)
 /// Qi     += (ai · a(2j+1)) dj   for every i ≤ 2j + 1,   dj = Jarm,j TLj(t)
 /// ```
@@ -71,6 +72,9 @@ pub(crate) fn generalized_forces_with(
     for (j, s) in model.stages.iter().enumerate() {
         let (m, f) = (2 * j, 2 * j + 1);
         out[m] = s.motor.torque(u[j], v[m]) - s.beq * v[m];
+        if s.coulomb.is_active() {
+            out[m] += s.coulomb.torque_at(v[m]);
+        }
         out[f] = -s.stiffness * (q[f] - s.rest_angle) - s.flex_damping * v[f];
     }
     let Some(tl) = tl else { return };

@@ -39,6 +39,8 @@ pub(crate) struct StageForces {
     pub motor: MotorDesc,
     /// Beq, N m s/rad.
     pub beq: f64,
+    /// Coulomb friction on the motor DoF, −Fc tanh(θ̇/ωs) (N m).
+    pub coulomb: crate::model::CoulombFriction,
     /// Bf, N m s/rad.
     pub flex_damping: f64,
     /// Kj, N m/rad.
@@ -138,6 +140,7 @@ impl ChainModel {
             stages.push(StageForces {
                 motor: s.motor.clone(),
                 beq: s.beq,
+                coulomb: s.coulomb,
                 flex_damping: s.flex_damping,
                 stiffness: s.stiffness,
                 rest_angle: s.rest_angle,

@@ -242,6 +242,53 @@ impl MotorDesc {
     }
 }
 
+/// Coulomb friction on a motor joint, regularized so that an explicit integrator can take it:
+/// ```text
+/// τc(θ̇) = −Fc tanh(θ̇ / ωs)
+/// ```
+/// τc: torque on the motor DoF (between the stator's body and the hub), N m; Fc ≥ 0: the
+/// Coulomb (kinetic) friction torque at the output shaft, N m; θ̇: the motor joint's rate,
+/// rad/s; ωs > 0: the regularization's velocity scale, rad/s. For |θ̇| ≫ ωs this is the
+/// classical −Fc sign(θ̇) (Olsson, Åström, Canudas de Wit, Gäfvert, Lischinsky, "Friction
+/// models and friction compensation", European Journal of Control 4(3), 1998, §2); near rest
+/// it is a viscous slope Fc/ωs, so a held torque below Fc creeps at
+/// θ̇ = ωs atanh(τ/Fc) instead of sticking. The stiffest rate it adds is Fc/(ωs J) for an
+/// inertia J on the joint: explicit steps need h ≲ 2.8 ωs J / Fc (RK4), which the scenario
+/// resolver checks. `docs/PHYSICS.md` derives the test cases.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoulombFriction {
+    /// Fc, N m (≥ 0; 0: none).
+    pub torque: f64,
+    /// ωs, rad/s (> 0).
+    pub velocity_scale: f64,
+}
+
+impl CoulombFriction {
+    /// No Coulomb friction (every plant then skips the term: its arithmetic is unchanged).
+    pub const NONE: CoulombFriction = CoulombFriction {
+        torque: 0.0,
+        velocity_scale: DEFAULT_COULOMB_VELOCITY,
+    };
+
+    /// Whether there is any (Fc ≠ 0).
+    #[inline]
+    pub fn is_active(&self) -> bool {
+        self.torque != 0.0
+    }
+
+    /// τc(θ̇) = −Fc tanh(θ̇/ωs), N m, for the joint rate `theta_dot` (rad/s).
+    #[inline]
+    pub fn torque_at(&self, theta_dot: f64) -> f64 {
+        -self.torque * (theta_dot / self.velocity_scale).tanh()
+    }
+}
+
+/// The default ωs of [`CoulombFriction`], rad/s: 0.01 rad/s is 2.6 % of the link's peak rate
+/// on the paper's 35°, 0.1 Hz sine (0.38 rad/s), so the friction is at 96 % of Fc from
+/// 0.02 rad/s on, and with the SRV02's Jeq = 0.0018 kg m² and Fc = 0.05 N m the stiffest rate
+/// Fc/(ωs Jeq) is about 2.8e3 s⁻¹: RK4 is stable up to h ≈ 1e-3 s.
+pub const DEFAULT_COULOMB_VELOCITY: f64 = 0.01;
+
 /// One stage j: motor joint θj (parent: link j−1, or the base for j = 1) → hub j → coaxial flex
 /// joint αj → link j, with the spring across the flex joint and the motor on the motor joint.
 #[derive(Clone, Debug, PartialEq)]
@@ -255,6 +302,9 @@ pub struct StageDesc {
     pub motor: MotorDesc,
     /// Beq: viscous friction on the motor DoF (URDF `<dynamics damping>`), N m s/rad.
     pub beq: f64,
+    /// Coulomb friction on the motor DoF (URDF `<dynamics friction>`, or a scenario's
+    /// `[plant.friction]`): no controller's nominal model includes it.
+    pub coulomb: CoulombFriction,
     /// Bf: viscous damping of the flex joint, N m s/rad.
     pub flex_damping: f64,
     /// Kj: spring stiffness, torque −Kj (αj − αj0), N m/rad.
@@ -375,6 +425,7 @@ impl ArmDescription {
                     input_limit: p.voltage_limit,
                 },
                 beq: p.beq,
+                coulomb: CoulombFriction::NONE,
                 flex_damping: p.flex_damping,
                 stiffness: p.ks,
                 rest_angle: p.spring_rest,

@@ -9,7 +9,10 @@ mod mesh;
 mod params;
 pub mod urdf;
 
-pub use arm::{ArmDescription, BodyDesc, Drive, JointDesc, MotorDesc, Shape, ShapeDesc, StageDesc};
+pub use arm::{
+    ArmDescription, BodyDesc, CoulombFriction, Drive, JointDesc, MotorDesc, Shape, ShapeDesc,
+    StageDesc, DEFAULT_COULOMB_VELOCITY,
+};
 pub use params::{ArmParams, Coefficients, Disturbance};
 
 /// The SRV02 + rotary flexible joint URDF shipped in `urdf/`, embedded so that the default

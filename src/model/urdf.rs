@@ -22,8 +22,8 @@ use std::path::Path;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use super::arm::{
-    ArmDescription, BodyDesc, Drive, JointDesc, MotorDesc, Shape, ShapeDesc, StageDesc,
-    STANDARD_GRAVITY,
+    ArmDescription, BodyDesc, CoulombFriction, Drive, JointDesc, MotorDesc, Shape, ShapeDesc,
+    StageDesc, DEFAULT_COULOMB_VELOCITY, STANDARD_GRAVITY,
 };
 use crate::error::{Error, Result};
 
@@ -884,8 +884,8 @@ where
             check_coaxial(&motor, &flex, xml)?;
             let hub = self.body(&motor.child, &shapes)?;
             let link = self.body(&flex.child, &shapes)?;
-            let beq = self.damping(mj)?;
-            let flex_damping = self.damping(fj)?;
+            let (beq, coulomb) = self.damping(mj, true)?;
+            let (flex_damping, _) = self.damping(fj, false)?;
             for (b, axis, j) in [(&hub, &motor.axis, mj), (&link, &flex.axis, fj)] {
                 let i = b.inertia_about_axis(axis);
                 if !(i > 0.0) {
@@ -908,6 +908,10 @@ where
                 link,
                 motor: m.desc.clone(),
                 beq,
+                coulomb: CoulombFriction {
+                    torque: coulomb,
+                    velocity_scale: DEFAULT_COULOMB_VELOCITY,
+                },
                 flex_damping,
                 stiffness: s.stiffness,
                 rest_angle: s.rest_angle,
@@ -1080,10 +1084,12 @@ where
         })
     }
 
-    /// `<dynamics damping>` (0 when absent), N m s/rad; Coulomb friction is refused.
-    fn damping(&self, j: &urdf_rs::Joint) -> Result<f64> {
+    /// `<dynamics damping>` (viscous, N m s/rad) and `friction` (Coulomb, N m; URDF's
+    /// "physical static friction"), 0 when absent. Friction is taken on a motor joint
+    /// (`motor`) and refused on a flexible one.
+    fn damping(&self, j: &urdf_rs::Joint, motor: bool) -> Result<(f64, f64)> {
         let Some(d) = j.dynamics.as_ref() else {
-            return Ok(0.0);
+            return Ok((0.0, 0.0));
         };
         let el = self.xml.el("joint", &j.name, &["dynamics"]);
         if !(d.damping.is_finite() && d.damping >= 0.0) {
@@ -1095,13 +1101,22 @@ where
                 ),
             ));
         }
-        if d.friction != 0.0 {
+        if !(d.friction.is_finite() && d.friction >= 0.0) {
             return Err(self.xml.err(
                 &el,
-                format!("friction = {}: flexarm models viscous damping only (no Coulomb friction); set friction=\"0\" or leave it out", d.friction),
+                format!(
+                    "friction = {}: must be a finite number ≥ 0 (the Coulomb friction torque, N m)",
+                    d.friction
+                ),
             ));
         }
-        Ok(d.damping)
+        if d.friction != 0.0 && !motor {
+            return Err(self.xml.err(
+                &el,
+                format!("friction = {}: flexarm models Coulomb friction on motor joints only (a flexible joint has viscous damping); set friction=\"0\" or leave it out", d.friction),
+            ));
+        }
+        Ok((d.damping, d.friction))
     }
 
     /// The rigid body whose frame is link `name`: that link and every link fixed to it, merged.

@@ -13,6 +13,8 @@ use crate::numerics::{rk4_step, TimeMemo};
 /// ẋ4 = b1 (x1 − x3 − α0) + dh (x2 − x4) − F1 x4 + F2 Vm
 /// ```
 /// (x = [y, ẏ, θ, θ̇] in rad, rad/s; Vm in V; TL in rad/s²; coefficients in [`Coefficients`]).
+/// With Coulomb friction on the motor joint ([`AnalyticPlant::with_coulomb`]) the last row
+/// gains −(Fc/Jeq) tanh(x4/ωs) (rad/s², [`crate::model::CoulombFriction`]).
 /// Each call to [`Plant::advance`] takes `substeps` classical RK4 steps with Vm held and TL
 /// evaluated at the RK4 stage times; the global error is O(h⁴), h = dt/substeps.
 #[derive(Clone, Debug)]
@@ -20,6 +22,8 @@ pub struct AnalyticPlant {
     coeff: Coefficients,
     disturbance: Disturbance,
     substeps: u32,
+    /// Fc/Jeq (rad/s²) and ωs (rad/s) of the motor joint's Coulomb friction; Fc/Jeq = 0: none.
+    coulomb: (f64, f64),
     x: State,
     /// TL at the last time [`OdePlant::derivative`] asked for it.
     tl_memo: TimeMemo<f64>,
@@ -32,9 +36,17 @@ impl AnalyticPlant {
             coeff,
             disturbance,
             substeps: substeps.max(1),
+            coulomb: (0.0, 1.0),
             x: State::zeros(),
             tl_memo: TimeMemo::new(),
         }
+    }
+
+    /// The plant with Coulomb friction `f` on the motor joint, whose inertia is `jeq` (kg m²):
+    /// the deceleration −(Fc/Jeq) tanh(θ̇/ωs). Without friction (Fc = 0) nothing changes.
+    pub fn with_coulomb(mut self, f: crate::model::CoulombFriction, jeq: f64) -> Self {
+        self.coulomb = (f.torque / jeq, f.velocity_scale);
+        self
     }
 
     /// The true coefficients this plant integrates.
@@ -60,12 +72,12 @@ impl AnalyticPlant {
         let c = &self.coeff;
         let alpha = x[0] - x[2] - c.rest;
         let alpha_dot = x[1] - x[3];
-        State::new(
-            x[1],
-            c.a1 * alpha - c.df_link * alpha_dot + tl,
-            x[3],
-            c.b1 * alpha + c.df_hub * alpha_dot - c.f1 * x[3] + c.f2 * vm,
-        )
+        let mut hub = c.b1 * alpha + c.df_hub * alpha_dot - c.f1 * x[3] + c.f2 * vm;
+        let (fc, ws) = self.coulomb;
+        if fc != 0.0 {
+            hub -= fc * (x[3] / ws).tanh();
+        }
+        State::new(x[1], c.a1 * alpha - c.df_link * alpha_dot + tl, x[3], hub)
     }
 }
 

@@ -245,17 +245,22 @@ impl RapierOptions {
 /// `scenario::physics` from `[[plant.end_stops]]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EndStop {
-    /// Link 1's angle y1 at contact, rad (for reports; the geometry decides the contact).
+    /// The 0-based stage j whose link hits the post: the post is fixed to the base for j = 0,
+    /// to link j−1 otherwise.
+    pub stage: usize,
+    /// The link's angle yj (relative to link j−1) at contact, rad (for reports and the
+    /// penetration; the geometry decides the contact).
     pub angle: f64,
     /// Coefficient of restitution e ∈ [0, 1] of the contact (rapier applies it to a new
     /// contact's approach velocity at the end of the step: box2d-style restitution).
     pub restitution: f64,
     /// Coulomb friction coefficient μ ≥ 0.
     pub friction: f64,
-    /// The outermost radius from the motor axis at which link 1 meets the post, m (turns
-    /// link 1's overshoot past `angle` into a penetration depth).
+    /// The outermost radius from the motor axis at which the link meets the post, m (turns
+    /// the link's overshoot past `angle` into a penetration depth).
     pub contact_radius: f64,
-    /// The post's centre (m), rotation and half extents (m), base frame.
+    /// The post's centre (m), rotation and half extents (m), in the frame of the body it is
+    /// fixed to (the base, or link j−1).
     pub centre: Vector3<f64>,
     pub rot: Rotation3<f64>,
     pub half: Vector3<f64>,
@@ -275,12 +280,12 @@ pub struct ContactEvent {
     pub impulse: f64,
     /// Largest normal impulse of one step over its length, N.
     pub peak_force: f64,
-    /// Deepest penetration, m: link 1's largest overshoot past the stop's angle times
+    /// Deepest penetration, m: the link's largest overshoot past the stop's angle times
     /// [`EndStop::contact_radius`] (0 when it never passed it).
     pub max_penetration: f64,
-    /// ẏ1 at the start of the first contact step, rad/s.
+    /// ẏj of the stop's stage at the start of the first contact step, rad/s.
     pub rate_in: f64,
-    /// ẏ1 at the end of the last contact step, rad/s.
+    /// ẏj at the end of the last contact step, rad/s.
     pub rate_out: f64,
     /// Still in contact when the run ended.
     pub ongoing: bool,
@@ -350,6 +355,8 @@ pub struct RapierPlant {
     qe: Vec<f64>,
     ve: Vec<f64>,
     /// Generalized acceleration of the last physics step (the mid-step predictor), 2N.
+    /// ẏj of every stage at the start of the current step (kept only with end stops).
+    rate_prev: Vec<f64>,
     acc_prev: Vec<f64>,
     /// World motor axes a_j of the current step (N).
     axes: Vec<Vector>,
@@ -477,6 +484,7 @@ impl RapierPlant {
             qe: zeros(2 * n),
             ve: zeros(2 * n),
             acc_prev: zeros(2 * n),
+            rate_prev: zeros(n),
             axes: vec![Vector::ZERO; n],
             hub_torque: zeros(n),
             link_torque: zeros(n),
@@ -781,12 +789,20 @@ impl RapierPlant {
                 }
             }
             for e in &self.stops {
-                let body = world.bodies.insert(
-                    RigidBodyBuilder::fixed()
-                        .pose(Pose::from_parts(v3(&e.centre), rot(&e.rot)))
-                        .build(),
-                );
+                let pose = Pose::from_parts(v3(&e.centre), rot(&e.rot));
+                // Stage 1's post on a fixed body of its own (as before chains had stops);
+                // stage j's on link j−1, in its frame.
+                let (body, at) = match e.stage.checked_sub(1).and_then(|p| stages.get(p)) {
+                    None => (
+                        world
+                            .bodies
+                            .insert(RigidBodyBuilder::fixed().pose(pose).build()),
+                        Pose::IDENTITY,
+                    ),
+                    Some(parent) => (parent.link, pose),
+                };
                 let c = ColliderBuilder::new(SharedShape::cuboid(e.half.x, e.half.y, e.half.z))
+                    .position(at)
                     .restitution(e.restitution)
                     .restitution_combine_rule(CoefficientCombineRule::Max)
                     .friction(e.friction)
@@ -908,7 +924,11 @@ impl RapierPlant {
     /// One physics step of length h from time t, with the inputs u held.
     #[inline]
     fn step(&mut self, t: f64, h: f64, u: &[f64]) -> Result<()> {
-        let rate_in = self.x[1];
+        if !self.stops.is_empty() {
+            for (r, x) in self.rate_prev.iter_mut().zip(self.x.chunks_exact(4)) {
+                *r = x[1];
+            }
+        }
         if self.h != h {
             self.world.integration_parameters.dt = h;
             self.h = h;
@@ -939,10 +959,15 @@ impl RapierPlant {
             let (w, wa, al) = (self.ve[2 * k], self.ve[2 * k + 1], self.qe[2 * k + 1]);
             let mut hub = 0.0;
             let mut link = self.consts[k].jarm * self.disturbances[k].accel(te);
-            let motor = match self.opts.damping {
+            let mut motor = match self.opts.damping {
                 DampingModel::Implicit => s.motor.torque(u[k], 0.0),
                 DampingModel::Explicit => s.motor.torque(u[k], w) - s.beq * w,
             };
+            // Coulomb friction is always an explicit torque at the step's rate (rapier's
+            // joint damping is linear); it acts between the stator's body and the hub.
+            if s.coulomb.is_active() {
+                motor += s.coulomb.torque_at(w);
+            }
             hub += motor;
             if self.opts.damping == DampingModel::Explicit {
                 link -= s.flex_damping * wa;
@@ -1001,15 +1026,15 @@ impl RapierPlant {
         }
         self.write_state();
         if !self.stops.is_empty() {
-            self.log_contacts(t + h, h, rate_in);
+            self.log_contacts(t + h, h);
         }
         Ok(())
     }
 
-    /// Updates the contact log after a physics step ending at `t` of length `h`; `rate_in` is
-    /// ẏ1 at the step's start. Allocates nothing while fewer than [`MAX_CONTACT_EVENTS`]
+    /// Updates the contact log after a physics step ending at `t` of length `h` (`rate_prev`
+    /// holds every stage's ẏj at the step's start). Allocates nothing while fewer than [`MAX_CONTACT_EVENTS`]
     /// episodes exist (their storage is reserved by `set_end_stops`).
-    fn log_contacts(&mut self, t: f64, h: f64, rate_in: f64) {
+    fn log_contacts(&mut self, t: f64, h: f64) {
         for k in 0..self.stops.len() {
             let (mut impulse, mut depth, mut touching) = (0.0f64, 0.0f64, false);
             for &a in &self.arm_colliders {
@@ -1027,15 +1052,17 @@ impl RapierPlant {
                 }
             }
             // The narrow phase's separations lag (rapier recycles contacts between full
-            // updates), so the depth is geometric: link 1's overshoot past the stop's angle at
+            // updates), so the depth is geometric: link j's overshoot past the stop's angle at
             // the outermost radius where it meets the post.
             let e = &self.stops[k];
-            let over = e.angle.signum() * (self.x[0] - e.angle);
+            let j = e.stage;
+            let rate_in = self.rate_prev[j];
+            let over = e.angle.signum() * (self.x[4 * j] - e.angle);
             if over > 0.0 {
                 depth = over * e.contact_radius;
                 touching = true;
             }
-            let rate_out = self.x[1];
+            let rate_out = self.x[4 * j + 1];
             match (self.open[k], touching) {
                 (None, true) => {
                     if self.contacts.len() < MAX_CONTACT_EVENTS {

@@ -72,11 +72,9 @@ impl Scenario {
 
     /// The paper's 4-state plant with the true parameters (single-stage arms).
     pub fn analytic_plant(&self) -> AnalyticPlant {
-        AnalyticPlant::new(
-            self.true_params().coefficients(),
-            self.disturbance(),
-            self.sim.substeps,
-        )
+        let p = self.true_params();
+        AnalyticPlant::new(p.coefficients(), self.disturbance(), self.sim.substeps)
+            .with_coulomb(self.true_arm.stages[0].coulomb, p.jeq)
     }
 
     /// The rapier plant with the true arm (stiffness scaled), the URDF's geometry and

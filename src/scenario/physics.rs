@@ -50,16 +50,20 @@ fn x_axis() -> [f64; 3] {
     [1.0, 0.0, 0.0]
 }
 
-/// An end stop: a fixed post in the plane of link 1 that the arm hits (rapier plant only).
-/// The post's face is the plane through the motor axis at link 1's angle y = `angle_deg`,
-/// offset by link 1's half-thickness, so the link's side touches it exactly when y1 reaches
-/// `angle_deg` from the side of y1 = 0.
+/// An end stop: a post in the plane of link j that the link hits (rapier plant only). For
+/// stage 1 it is fixed to the base; for stage j > 1 it is fixed to link j−1 (a stop between
+/// two links of a chain). The post's face is the plane through motor axis j at link j's
+/// angle yj = `angle_deg` (relative to link j−1), offset by link j's half-thickness, so the
+/// link's side touches it exactly when yj reaches `angle_deg` from the side of yj = 0.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EndStopSpec {
-    /// The link-1 angle at contact, degrees, in (−180, 180) and ≠ 0: a positive angle stops
-    /// motion towards larger y1, a negative one towards smaller.
+    /// Link j's angle yj at contact, degrees, in (−180, 180) and ≠ 0: a positive angle stops
+    /// motion towards larger yj, a negative one towards smaller.
     pub angle_deg: f64,
+    /// The stage j whose link hits it, 1…N. Default 1 (link 1, the post on the base).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stage: Option<usize>,
     /// Coefficient of restitution e ∈ [0, 1] (the rebound speed over the impact speed).
     /// Default 0: a dead stop.
     #[serde(default)]
@@ -67,10 +71,38 @@ pub struct EndStopSpec {
     /// Coulomb friction coefficient μ ≥ 0 between link and post. Default 0.
     #[serde(default)]
     pub friction: f64,
-    /// The post's radial span [inner, outer] from the motor axis, m. Default: from half of
-    /// link 1's reach to 1.5 times it (the reach: the farthest point of its geometry).
+    /// The post's radial span [inner, outer] from motor axis j, m. Default: from half of
+    /// link j's reach to 1.5 times it (the reach: the farthest point of its geometry).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub radius_m: Option<[f64; 2]>,
+}
+
+/// Friction on the motor joints beyond the URDF's (`[plant.friction]`): Coulomb friction,
+/// regularized as −Fc tanh(θ̇/ωs) ([`crate::model::CoulombFriction`]), and extra viscous
+/// friction added to Beq. Both plants simulate it exactly; every controller's nominal model
+/// keeps the URDF's values.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrictionSpec {
+    /// Fc, N m, ≥ 0: the Coulomb friction torque at the output shaft. It replaces the URDF's
+    /// `<dynamics friction>` of the motor joint. Default 0.
+    #[serde(default)]
+    pub coulomb_nm: f64,
+    /// ωs, rad/s, > 0: the tanh regularization's velocity scale. Default 0.01 rad/s (2.6 % of
+    /// the link's peak rate on the paper's sine); the resolver refuses an ωs so small that the
+    /// integration step cannot resolve it.
+    #[serde(default = "default_coulomb_velocity")]
+    pub velocity_scale_rad_s: f64,
+    /// N m s/rad, ≥ 0: viscous friction added to the URDF's Beq. Default 0.
+    #[serde(default)]
+    pub extra_viscous_nms: f64,
+    /// The stages whose motor joints have it, 1…N. Default: every stage.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stages: Vec<usize>,
+}
+
+fn default_coulomb_velocity() -> f64 {
+    crate::model::DEFAULT_COULOMB_VELOCITY
 }
 
 /// What `[plant]` asks of the physics beyond the URDF, resolved.
@@ -79,8 +111,8 @@ pub struct Physics {
     pub end_stops: Vec<EndStop>,
 }
 
-/// The true arm: `arm` with its stiffness scaled, then the payload, the tilt and the flex
-/// range applied. Every number is checked (the error names the field). Without any of them
+/// The true arm: `arm` with its stiffness scaled, then the payload, the tilt, the friction and
+/// the flex range applied. Every number is checked (the error names the field). Without any of them
 /// the result is `arm.with_stiffness_scale(scale)`, bit for bit.
 pub(super) fn true_arm(
     arm: &ArmDescription,
@@ -155,6 +187,40 @@ pub(super) fn true_arm(
         };
         d.gravity = Rotation3::from_axis_angle(&axis, -t.angle_deg.to_radians()) * d.gravity;
     }
+    if let Some(f) = &plant.friction {
+        for (field, v, unit) in [
+            ("plant.friction.coulomb_nm", f.coulomb_nm, "N m"),
+            (
+                "plant.friction.extra_viscous_nms",
+                f.extra_viscous_nms,
+                "N m s/rad",
+            ),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(c.bad(field, format!("{v}: must be a finite number ≥ 0 ({unit})")));
+            }
+        }
+        c.positive(
+            "plant.friction.velocity_scale_rad_s",
+            f.velocity_scale_rad_s,
+            "rad/s",
+        )?;
+        if let Some(&j) = f.stages.iter().find(|&&j| !(1..=n).contains(&j)) {
+            return Err(c.bad(
+                "plant.friction.stages",
+                format!("{j}: this arm has stages 1…{n}"),
+            ));
+        }
+        for (k, s) in d.stages.iter_mut().enumerate() {
+            if f.stages.is_empty() || f.stages.contains(&(k + 1)) {
+                s.coulomb = crate::model::CoulombFriction {
+                    torque: f.coulomb_nm,
+                    velocity_scale: f.velocity_scale_rad_s,
+                };
+                s.beq += f.extra_viscous_nms;
+            }
+        }
+    }
     if let Some(r) = plant.flex_range_deg {
         if !(r.is_finite() && r > 0.0 && r < 180.0) {
             return Err(c.bad(
@@ -170,7 +236,8 @@ pub(super) fn true_arm(
     Ok(d)
 }
 
-/// The end stops of `[[plant.end_stops]]` for the true arm `arm` (posts in the base frame).
+/// The end stops of `[[plant.end_stops]]` for the true arm `arm` (posts in the frame of the
+/// body they are fixed to: the base for stage 1, link j−1 for stage j).
 pub(super) fn end_stops(
     arm: &ArmDescription,
     specs: &[EndStopSpec],
@@ -183,8 +250,13 @@ pub(super) fn end_stops(
         if e.angle_deg == 0.0 || e.angle_deg.abs() >= 180.0 {
             return Err(c.bad(
                 &f("angle_deg"),
-                format!("{}: must be in (−180, 180) degrees and ≠ 0 (the arm starts at y1 = 0 on the free side)", e.angle_deg),
+                format!("{}: must be in (−180, 180) degrees and ≠ 0 (the arm starts at yj = 0 on the free side)", e.angle_deg),
             ));
+        }
+        let n = arm.n_stages();
+        let stage = e.stage.unwrap_or(1);
+        if !(1..=n).contains(&stage) {
+            return Err(c.bad(&f("stage"), format!("{stage}: this arm has stages 1…{n}")));
         }
         if !(0.0..=1.0).contains(&e.restitution) {
             return Err(c.bad(
@@ -195,14 +267,15 @@ pub(super) fn end_stops(
         if !(e.friction.is_finite() && e.friction >= 0.0) {
             return Err(c.bad(&f("friction"), format!("{}: must be ≥ 0", e.friction)));
         }
-        let s = &arm.stages[0];
+        let s = &arm.stages[stage - 1];
         if s.link.collision.is_empty() {
             return Err(c.bad(
                 "plant.end_stops",
                 format!("link '{}' has no <collision> geometry in {}: an end stop needs the link's shape (add a <collision> to the link)", s.link.name, arm.source),
             ));
         }
-        // Link-1 frame at y1 = 0 in the base frame: motor origin, then the flex origin.
+        // Link j's frame at θj = αj = 0 in its parent's frame (the base or link j−1): motor
+        // origin, then the flex origin.
         let (m, fj) = (&s.motor_joint, &s.flex_joint);
         let axis = (m.origin_rot * m.axis).normalize();
         let link_rot = m.origin_rot * fj.origin_rot;
@@ -249,6 +322,7 @@ pub(super) fn end_stops(
             + axis * (0.5 * (lo + hi));
         let rot = Rotation3::from_basis_unchecked(&[rad, tan, axis]);
         out.push(EndStop {
+            stage: stage - 1,
             angle: psi,
             restitution: e.restitution,
             friction: e.friction,

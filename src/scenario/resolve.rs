@@ -103,6 +103,7 @@ impl Scenario {
         }
         let (references, has_reference) = resolve_references(&spec, &c, n)?;
         let sim = resolve_timing(&spec, &c, &arm)?;
+        check_friction_step(&spec, &true_arm, &c)?;
         let chain = factory::chain_model(&true_arm, &spec)?;
         let file_plant = file_spec.plant.kind;
         let scenario = Scenario {
@@ -492,6 +493,38 @@ fn resolve_timing(spec: &ScenarioSpec, c: &Check, arm: &ArmDescription) -> Resul
             .map(|v| v.to_radians())
             .collect(),
     })
+}
+
+/// The regularized Coulomb friction is resolved by the explicit integration step: its slope
+/// near rest, Fc/ωs over the motor joint's own inertia Jeq (hub + armature; a chain's motor
+/// DoF carries more, so this bounds its rate from above), is a real eigenvalue
+/// λ = −Fc/(ωs Jeq), and both RK4 (limit 2.785/|λ|) and rapier's semi-implicit Euler (2/|λ|)
+/// need h |λ| < 2. The stiff integrator is implicit and needs no limit.
+fn check_friction_step(spec: &ScenarioSpec, arm: &ArmDescription, c: &Check) -> Result<()> {
+    let t = &spec.timing;
+    if t.integrator == Integrator::Stiff {
+        return Ok(());
+    }
+    let h = t.period_s / t.substeps as f64;
+    for (k, s) in arm.stages.iter().enumerate() {
+        let f = s.coulomb;
+        if !f.is_active() {
+            continue;
+        }
+        let rate = f.torque / (f.velocity_scale * s.lumped().jeq);
+        if h * rate >= 2.0 {
+            let min = h * f.torque / (2.0 * s.lumped().jeq);
+            return Err(c.bad(
+                "plant.friction.velocity_scale_rad_s",
+                format!(
+                    "{} rad/s on stage {}: the Coulomb friction's slope Fc/(ωs Jeq) = {rate:.3e} s⁻¹ is too stiff for the integration step {h:e} s (period_s / substeps); use velocity_scale_rad_s > {min:.2e}, or a smaller step",
+                    f.velocity_scale,
+                    k + 1
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The controller builds (its gains are valid), drives this arm, and its internal states are

@@ -11,7 +11,7 @@ use crate::metrics::MetricsConfig;
 use crate::plant::RapierOptions;
 use crate::sim::{Coupling, CtrlIntegrator, OnEscape};
 
-pub use super::physics::{EndStopSpec, PayloadSpec, TiltSpec};
+pub use super::physics::{EndStopSpec, FrictionSpec, PayloadSpec, TiltSpec};
 
 /// Value of `plant.urdf` that means the URDF embedded in the binary (identical to
 /// `urdf/srv02_rotflex.urdf`).
@@ -153,6 +153,10 @@ pub struct PlantSpec {
     /// off-axis centres of mass. Default: none.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tilt: Option<TiltSpec>,
+    /// Coulomb and extra viscous friction on the motor joints, unknown to the controller
+    /// (`[plant.friction]`, see [`FrictionSpec`]). Default: none (the URDF's own).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub friction: Option<FrictionSpec>,
     /// End stops link 1 hits (`[[plant.end_stops]]`, see [`EndStopSpec`]; rapier plant
     /// only). Default: none.
     #[serde(skip_serializing_if = "Vec::is_empty")]
@@ -175,6 +179,7 @@ impl Default for PlantSpec {
             rapier: RapierOptions::default(),
             payload: None,
             tilt: None,
+            friction: None,
             end_stops: Vec::new(),
             flex_range_deg: None,
         }
