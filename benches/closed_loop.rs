@@ -4,6 +4,10 @@
 //! and `rapier_sampled` run the sampled loop with the discrete-time controller).
 //! `analytic_continuous_ode` times the continuous coupling's joint ODE alone (the law at every
 //! RK4 stage, no metrics, recording or checks): the "bare step" a continuous tick contains.
+//! `analytic_sampled_sensors` is `analytic_sampled` with every sensor and actuator model on
+//! (its barrier escapes at once on the noisy velocities and the loop runs on with the clamped
+//! law); `analytic_sampled_lqr` and `analytic_sampled_lqr_sensors` are the same pair with LQR,
+//! which tracks on those measurements: the models' cost per tick is the ratio of each pair.
 //! `stiff_as_printed/<sine|square>/20s` times a whole 20 s run of the paper's loop as printed
 //! with the stiff integrator (`scenarios/paper_*_raw_stiff.toml`; budget: under a minute).
 
@@ -32,6 +36,40 @@ fn bench(c: &mut Criterion) {
                 "sampled"
             }
         );
+        g.bench_with_input(BenchmarkId::new(name, "1s"), &s, |b, s| {
+            b.iter(|| s.run(&mut |_| {}).unwrap())
+        });
+    }
+    // The sampled loop with the hardware models on (4096-count encoders, 0.01° noise, the
+    // 50 Hz filtered-difference velocities, a 16-bit DAC, one period of delay): their cost
+    // per tick, with the barrier ISMC and with LQR (which tracks on those measurements),
+    // against the same law with the exact state.
+    let hardware = |sp: &mut flexarm::scenario::ScenarioSpec| {
+        sp.sensors.encoder_counts = 4096;
+        sp.sensors.noise_deg = 0.01;
+        sp.sensors.velocity = flexarm::sim::sensors::VelocityEstimate::Filtered;
+        sp.actuator.dac_bits = 16;
+        sp.actuator.dac_range = 10.0;
+        sp.actuator.delay_periods = 1;
+    };
+    for (name, lqr, sensors) in [
+        ("analytic_sampled_sensors", false, true),
+        ("analytic_sampled_lqr", true, false),
+        ("analytic_sampled_lqr_sensors", true, true),
+    ] {
+        let s = Scenario::embedded()
+            .remove(0)
+            .modified(|sp| {
+                sp.timing.duration_s = 1.0;
+                sp.timing.coupling = Coupling::Sampled;
+                if lqr {
+                    sp.controller = flexarm::scenario::ControllerSpec::Lqr(Default::default());
+                }
+                if sensors {
+                    hardware(sp);
+                }
+            })
+            .unwrap();
         g.bench_with_input(BenchmarkId::new(name, "1s"), &s, |b, s| {
             b.iter(|| s.run(&mut |_| {}).unwrap())
         });

@@ -105,6 +105,46 @@ fn step_loop_allocates_nothing_per_tick() {
     }
 }
 
+/// With every sensor and actuator model on (encoders, noise, filtered velocities, DAC, a
+/// 3-period delay) the sampled loop still allocates nothing per tick: their state is made
+/// with the run.
+#[test]
+fn sensor_models_allocate_nothing_per_tick() {
+    let mut counts = vec![];
+    for ticks in [1_000u64, 5_000] {
+        let (s, _) = paper_sine(Coupling::Sampled, ticks);
+        let s = s
+            .modified(|sp| {
+                sp.sensors.encoder_counts = 4096;
+                sp.sensors.noise_deg = 0.01;
+                sp.sensors.velocity = flexarm::sim::sensors::VelocityEstimate::Filtered;
+                sp.actuator.dac_bits = 16;
+                sp.actuator.delay_periods = 3;
+            })
+            .unwrap();
+        let cfg = SimConfig {
+            ticks,
+            ..s.sim.clone()
+        };
+        let ctrl = s.controller().unwrap();
+        let mut plant = s.analytic_plant();
+        let (n, _) = count(|| {
+            run_sampled(
+                &mut plant,
+                ctrl.as_ref(),
+                Inputs::references(&s.references),
+                &cfg,
+                &mut |_| {},
+            )
+        });
+        counts.push(n);
+    }
+    assert_eq!(
+        counts[0], counts[1],
+        "allocations grew with the ticks: {counts:?}"
+    );
+}
+
 /// On the rapier plant neither rapier's step nor the loop around it allocates per tick.
 /// rapier3d-f64 0.36.1 allocated 8 blocks in every step (its modified-body list, two solver
 /// vectors, two LU factorizations of the mass matrix and the island solver's cursors); the
@@ -386,6 +426,8 @@ fn n_stage_controllers_allocate_nothing_per_tick() {
                     coupling: Coupling::Sampled,
                     ctrl_integrator: flexarm::sim::CtrlIntegrator::Euler,
                     saturation: None,
+                    sensors: None,
+                    actuator: None,
                     on_escape: flexarm::sim::OnEscape::Continue,
                     metrics: Default::default(),
                     x0: vec![0.0; 4 * n],

@@ -14,7 +14,7 @@ fn root() -> &'static Path {
 
 fn friction(fc: f64, ws: f64) -> FrictionSpec {
     FrictionSpec {
-        coulomb_nm: fc,
+        coulomb_nm: Some(fc),
         velocity_scale_rad_s: ws,
         extra_viscous_nms: 0.0,
         stages: Vec::new(),
@@ -43,9 +43,9 @@ fn constant_voltage(
 /// τm = ηm ηg Kt Kg (V − Kg Km w)/Rm (paper Eq. 3). Solved here by bisection (the left side is
 /// strictly decreasing in w), independently of the plants. Two voltages: 0.3 V, whose stall
 /// torque 0.038 N m is below Fc = 0.05 N m (the shaft creeps at w ≈ ωs atanh(τ/Fc)), and 2 V
-/// (it runs at 94 % of the frictionless speed). The plants' mean rate over [3, 4] s,
+/// (it runs at 80 % of the frictionless speed). The plants' mean rate over [3, 4] s,
 /// (θ(4) − θ(3))/1 s, must match within 0.5 %: the start-up transient (time constant
-/// Jeq/(Beq + back-EMF) ≈ 0.03 s) is gone by then and what is left of the flexible mode's
+/// (Jeq + Jarm)/(Beq + back-EMF) ≈ 0.06 s) is gone by then and what is left of the flexible mode's
 /// ring moves θ by far less than 0.5 % of a second's travel (measured on both plants: 3e-4 in
 /// the creep case, whose friction slope leaves the link's ring nearly undamped, 2e-12 at 2 V).
 #[test]
@@ -205,6 +205,15 @@ fn bad_friction_is_refused_with_the_field() {
             .expect(field);
         assert!(e.contains(field), "{e}");
     }
+    // rapier's step is its physics step (one per period by default), not period_s /
+    // substeps: at a 1 ms period it steps at 1 ms (h λ = 2.8 > 2, refused); with
+    // physics_step_s = 1e-5 at 10 µs (h λ = 0.028, accepted).
+    let fric = "[plant.friction]\ncoulomb_nm = 0.05\n";
+    let coarse = constant_voltage("rapier", fric, 1.0, 0.1, 1e-3);
+    let e = coarse.err().expect("a 1 ms rapier step is refused");
+    assert!(e.contains("rapier's physics step"), "{e}");
+    let fine = format!("{fric}[plant.rapier]\nphysics_step_s = 1e-5\n");
+    assert!(constant_voltage("rapier", &fine, 1.0, 0.1, 1e-3).is_ok());
     let urdf = std::fs::read_to_string(root().join("urdf/srv02_rotflex.urdf")).unwrap();
     let flex = urdf
         .find("<joint name=\"flex\"")

@@ -305,6 +305,9 @@ fn end_stop_between_chain_links_stops_link_2_relative_to_link_1() {
     assert!(over < 5e-4, "{over} m past the stop");
     let rest = y2.last().unwrap().to_degrees();
     assert!((rest - 15.0).abs() < 0.1, "link 2 rests at {rest} deg");
+    // At rest against the post: its relative rate is what the soft contact leaves (< 1 deg/s).
+    let rate = out.trajectory.stages[1].y_dot.last().unwrap().to_degrees();
+    assert!(rate.abs() < 1.0, "link 2 still moves at {rate} deg/s");
     let y1_end = y1.last().unwrap().to_degrees();
     assert!(y1_end.abs() > 5.0, "link 1 did not turn: {y1_end} deg");
 }

@@ -253,8 +253,8 @@ impl MotorDesc {
 /// models and friction compensation", European Journal of Control 4(3), 1998, §2); near rest
 /// it is a viscous slope Fc/ωs, so a held torque below Fc creeps at
 /// θ̇ = ωs atanh(τ/Fc) instead of sticking. The stiffest rate it adds is Fc/(ωs J) for an
-/// inertia J on the joint: explicit steps need h ≲ 2.8 ωs J / Fc (RK4), which the scenario
-/// resolver checks. `docs/PHYSICS.md` derives the test cases.
+/// inertia J on the joint: explicit steps need h < 2 ωs J / Fc, which the scenario resolver
+/// checks. `docs/PHYSICS.md` derives the test cases.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CoulombFriction {
     /// Fc, N m (≥ 0; 0: none).
@@ -286,7 +286,7 @@ impl CoulombFriction {
 /// The default ωs of [`CoulombFriction`], rad/s: 0.01 rad/s is 2.6 % of the link's peak rate
 /// on the paper's 35°, 0.1 Hz sine (0.38 rad/s), so the friction is at 96 % of Fc from
 /// 0.02 rad/s on, and with the SRV02's Jeq = 0.0018 kg m² and Fc = 0.05 N m the stiffest rate
-/// Fc/(ωs Jeq) is about 2.8e3 s⁻¹: RK4 is stable up to h ≈ 1e-3 s.
+/// Fc/(ωs Jeq) is about 2.8e3 s⁻¹: the resolver's limit h λ < 2 allows h < 7.2e-4 s.
 pub const DEFAULT_COULOMB_VELOCITY: f64 = 0.01;
 
 /// One stage j: motor joint θj (parent: link j−1, or the base for j = 1) → hub j → coaxial flex

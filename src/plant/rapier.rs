@@ -354,9 +354,9 @@ pub struct RapierPlant {
     /// The (q, v) the explicit inputs are evaluated at ([`InputSampling`]).
     qe: Vec<f64>,
     ve: Vec<f64>,
-    /// Generalized acceleration of the last physics step (the mid-step predictor), 2N.
     /// ẏj of every stage at the start of the current step (kept only with end stops).
     rate_prev: Vec<f64>,
+    /// Generalized acceleration of the last physics step (the mid-step predictor), 2N.
     acc_prev: Vec<f64>,
     /// World motor axes a_j of the current step (N).
     axes: Vec<Vector>,
@@ -522,11 +522,23 @@ impl RapierPlant {
     /// and each post a static box collider whose restitution and friction win over the arm's
     /// (combine rule max, the arm's being 0). The world is rebuilt at the current state, and
     /// every physics step then runs rapier's whole pipeline (collision detection, contact
-    /// constraints). Errors: a body's geometry parry cannot use.
-    /// Without stops (and none before) it does nothing.
+    /// constraints). Errors: a body's geometry parry cannot use, a stop on a stage the arm
+    /// does not have. Without stops (and none before) it does nothing.
     pub fn set_end_stops(&mut self, stops: &[EndStop]) -> Result<()> {
         if stops.is_empty() && self.stops.is_empty() {
             return Ok(());
+        }
+        let n = self.n_stages();
+        if let Some(e) = stops.iter().find(|e| e.stage >= n) {
+            return Err(Error::urdf(
+                &self.desc.source,
+                "robot",
+                format!(
+                    "an end stop on 0-based stage {}: this arm has stages 0…{}",
+                    e.stage,
+                    n - 1
+                ),
+            ));
         }
         self.stops = stops.to_vec();
         if !stops.is_empty() {
@@ -801,8 +813,13 @@ impl RapierPlant {
                     ),
                     Some(parent) => (parent.link, pose),
                 };
-                let c = ColliderBuilder::new(SharedShape::cuboid(e.half.x, e.half.y, e.half.z))
-                    .position(at)
+                let mut c = ColliderBuilder::new(SharedShape::cuboid(e.half.x, e.half.y, e.half.z))
+                    .position(at);
+                if e.stage > 0 {
+                    // On link j−1 the post must add no mass (a fixed body's does not matter).
+                    c = c.density(0.0);
+                }
+                let c = c
                     .restitution(e.restitution)
                     .restitution_combine_rule(CoefficientCombineRule::Max)
                     .friction(e.friction)

@@ -85,9 +85,10 @@ pub struct EndStopSpec {
 #[serde(deny_unknown_fields)]
 pub struct FrictionSpec {
     /// Fc, N m, ≥ 0: the Coulomb friction torque at the output shaft. It replaces the URDF's
-    /// `<dynamics friction>` of the motor joint. Default 0.
-    #[serde(default)]
-    pub coulomb_nm: f64,
+    /// `<dynamics friction>` of the motor joint. Default: the URDF's (0 when it has none), so
+    /// a table with only `velocity_scale_rad_s` changes only ωs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coulomb_nm: Option<f64>,
     /// ωs, rad/s, > 0: the tanh regularization's velocity scale. Default 0.01 rad/s (2.6 % of
     /// the link's peak rate on the paper's sine); the resolver refuses an ωs so small that the
     /// integration step cannot resolve it.
@@ -189,7 +190,11 @@ pub(super) fn true_arm(
     }
     if let Some(f) = &plant.friction {
         for (field, v, unit) in [
-            ("plant.friction.coulomb_nm", f.coulomb_nm, "N m"),
+            (
+                "plant.friction.coulomb_nm",
+                f.coulomb_nm.unwrap_or(0.0),
+                "N m",
+            ),
             (
                 "plant.friction.extra_viscous_nms",
                 f.extra_viscous_nms,
@@ -214,7 +219,7 @@ pub(super) fn true_arm(
         for (k, s) in d.stages.iter_mut().enumerate() {
             if f.stages.is_empty() || f.stages.contains(&(k + 1)) {
                 s.coulomb = crate::model::CoulombFriction {
-                    torque: f.coulomb_nm,
+                    torque: f.coulomb_nm.unwrap_or(s.coulomb.torque),
                     velocity_scale: f.velocity_scale_rad_s,
                 };
                 s.beq += f.extra_viscous_nms;

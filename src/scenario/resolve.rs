@@ -10,7 +10,9 @@ use super::Scenario;
 use crate::error::{Error, Result};
 use crate::model::{ArmDescription, Disturbance};
 use crate::reference::Reference;
-use crate::sim::{whole_multiple, Coupling, CtrlIntegrator, SimConfig};
+use crate::sim::{
+    whole_multiple, ActuatorConfig, Coupling, CtrlIntegrator, SensorConfig, SimConfig,
+};
 
 /// Field checks that name the file in their errors.
 pub(super) struct Check<'a> {
@@ -474,6 +476,7 @@ fn resolve_timing(spec: &ScenarioSpec, c: &Check, arm: &ArmDescription) -> Resul
     } else {
         None
     };
+    let (sensors, actuator) = resolve_io(spec, c, arm)?;
     c.finite("metrics.e1_after", spec.metrics.e1_after)?;
     c.finite("metrics.alpha_after", spec.metrics.alpha_after)?;
     Ok(SimConfig {
@@ -484,6 +487,8 @@ fn resolve_timing(spec: &ScenarioSpec, c: &Check, arm: &ArmDescription) -> Resul
         record_every,
         coupling: t.coupling,
         saturation,
+        sensors,
+        actuator,
         on_escape: spec.barrier.on_escape,
         metrics: spec.metrics,
         x0: spec
@@ -495,29 +500,146 @@ fn resolve_timing(spec: &ScenarioSpec, c: &Check, arm: &ArmDescription) -> Resul
     })
 }
 
-/// The regularized Coulomb friction is resolved by the explicit integration step: its slope
-/// near rest, Fc/ωs over the motor joint's own inertia Jeq (hub + armature; a chain's motor
-/// DoF carries more, so this bounds its rate from above), is a real eigenvalue
-/// λ = −Fc/(ωs Jeq), and both RK4 (limit 2.785/|λ|) and rapier's semi-implicit Euler (2/|λ|)
-/// need h |λ| < 2. The stiff integrator is implicit and needs no limit.
+/// `[sensors]` and `[actuator]`: checked, and refused outside the sampled coupling (a real
+/// controller is sampled; the continuous loop evaluates the law on the exact state).
+fn resolve_io(
+    spec: &ScenarioSpec,
+    c: &Check,
+    arm: &ArmDescription,
+) -> Result<(Option<SensorConfig>, Option<ActuatorConfig>)> {
+    let (s, a) = (&spec.sensors, &spec.actuator);
+    if (!s.is_exact() || !a.is_ideal()) && spec.timing.coupling != Coupling::Sampled {
+        let field = if s.is_exact() { "actuator" } else { "sensors" };
+        return Err(c.bad(
+            field,
+            "sensor and actuator models act on a sampled controller: set timing.coupling = \"sampled\" (with the rig's period_s)".into(),
+        ));
+    }
+    let sensors = if s.is_exact() {
+        None
+    } else {
+        if !(s.noise_deg.is_finite() && s.noise_deg >= 0.0) {
+            return Err(c.bad(
+                "sensors.noise_deg",
+                format!("{}: must be a finite number ≥ 0 (degrees)", s.noise_deg),
+            ));
+        }
+        c.positive("sensors.velocity_cutoff_hz", s.velocity_cutoff_hz, "Hz")?;
+        Some(SensorConfig {
+            encoder_counts: s.encoder_counts,
+            noise: s.noise_deg.to_radians(),
+            seed: s.seed,
+            velocity: s.velocity,
+            cutoff: std::f64::consts::TAU * s.velocity_cutoff_hz,
+        })
+    };
+    let actuator = if a.is_ideal() {
+        None
+    } else {
+        if a.dac_bits > 32 {
+            return Err(c.bad(
+                "actuator.dac_bits",
+                format!("{}: must be 0 (no DAC) or 1…32", a.dac_bits),
+            ));
+        }
+        if !(a.dac_range.is_finite() && a.dac_range >= 0.0) {
+            return Err(c.bad(
+                "actuator.dac_range",
+                format!("{}: must be ≥ 0 (0: each stage's URDF limit)", a.dac_range),
+            ));
+        }
+        Some(ActuatorConfig {
+            delay: a.delay_periods,
+            dac_bits: a.dac_bits,
+            dac_range: arm
+                .stages
+                .iter()
+                .map(|s| {
+                    if a.dac_range == 0.0 {
+                        s.motor.input_limit
+                    } else {
+                        a.dac_range
+                    }
+                })
+                .collect(),
+        })
+    };
+    Ok((sensors, actuator))
+}
+
+/// The regularized Coulomb friction is resolved by the explicit integration step: near rest it
+/// is a viscous slope Fc/ωs on the motor DoF, a real eigenvalue λ = −Fc/(ωs J) with J the DoF's
+/// effective inertia 1/(M⁻¹)θθ at q = 0 (Jeq for a stage on the fixed base; for a later stage
+/// less than its Jeq, because link j−1, which takes the reaction, is free on this time scale).
+/// RK4 (real-axis limit 2.785/|λ|) and rapier's semi-implicit Euler (2/|λ|) need h |λ| < 2;
+/// rapier's `mid_step` input sampling extrapolates the rate (v + (h/2) a), a two-step recursion
+/// stable for h |λ| < 1. The step h is period_s / substeps on the analytic plants and rapier's
+/// physics step on rapier (the torque is held over its solver substeps). The stiff integrator
+/// is implicit and needs no limit; `timing.allow_unstable_step` lifts the check, as it does the
+/// controller's.
 fn check_friction_step(spec: &ScenarioSpec, arm: &ArmDescription, c: &Check) -> Result<()> {
     let t = &spec.timing;
-    if t.integrator == Integrator::Stiff {
+    if t.integrator == Integrator::Stiff
+        || t.allow_unstable_step
+        || !arm.stages.iter().any(|s| s.coulomb.is_active())
+    {
         return Ok(());
     }
-    let h = t.period_s / t.substeps as f64;
+    let r = &spec.plant.rapier;
+    let (h, what, limit) = match spec.plant.kind {
+        PlantKind::Analytic => (t.period_s / t.substeps as f64, "period_s / substeps", 2.0),
+        PlantKind::Rapier => (
+            t.period_s / r.steps_per_period(t.period_s) as f64,
+            "rapier's physics step",
+            match r.inputs {
+                crate::plant::rapier::InputSampling::MidStep => 1.0,
+                crate::plant::rapier::InputSampling::StepStart => 2.0,
+            },
+        ),
+    };
+    // The motor DoFs' effective inertias: Jeq for one stage, 1/(M⁻¹)θθ of the chain else.
+    let inertia: Vec<f64> = if arm.n_stages() == 1 {
+        vec![arm.stages[0].lumped().jeq]
+    } else {
+        let model = crate::dynamics::ChainModel::new(arm)?;
+        let mut data = crate::dynamics::ChainData::new(&model);
+        let m = crate::dynamics::crba(&model, &mut data, &vec![0.0; model.n_dof()]).clone();
+        let inv = m.try_inverse().ok_or_else(|| {
+            c.bad(
+                "plant.urdf",
+                "the arm's mass matrix at q = 0 is singular".into(),
+            )
+        })?;
+        (0..arm.n_stages())
+            .map(|j| 1.0 / inv[(2 * j, 2 * j)])
+            .collect()
+    };
+    let from_scenario = |k: usize| {
+        spec.plant
+            .friction
+            .as_ref()
+            .is_some_and(|f| f.stages.is_empty() || f.stages.contains(&(k + 1)))
+    };
     for (k, s) in arm.stages.iter().enumerate() {
         let f = s.coulomb;
         if !f.is_active() {
             continue;
         }
-        let rate = f.torque / (f.velocity_scale * s.lumped().jeq);
-        if h * rate >= 2.0 {
-            let min = h * f.torque / (2.0 * s.lumped().jeq);
-            return Err(c.bad(
-                "plant.friction.velocity_scale_rad_s",
+        let rate = f.torque / (f.velocity_scale * inertia[k]);
+        if h * rate >= limit {
+            let min = h * f.torque / (limit * inertia[k]);
+            let field = if from_scenario(k) {
+                "plant.friction.velocity_scale_rad_s".to_string()
+            } else {
                 format!(
-                    "{} rad/s on stage {}: the Coulomb friction's slope Fc/(ωs Jeq) = {rate:.3e} s⁻¹ is too stiff for the integration step {h:e} s (period_s / substeps); use velocity_scale_rad_s > {min:.2e}, or a smaller step",
+                    "plant.urdf: joint '{}' <dynamics friction>",
+                    s.motor_joint.name
+                )
+            };
+            return Err(c.bad(
+                &field,
+                format!(
+                    "ωs = {} rad/s on stage {}: the Coulomb friction's slope Fc/(ωs J) = {rate:.3e} s⁻¹ is too stiff for the integration step {h:e} s ({what}); set [plant.friction] velocity_scale_rad_s > {min:.2e}, use a smaller step, or set timing.allow_unstable_step = true",
                     f.velocity_scale,
                     k + 1
                 ),

@@ -108,6 +108,14 @@ pub struct ScenarioSpec {
     pub timing: TimingSpec,
     #[serde(default)]
     pub saturation: SaturationSpec,
+    /// What the controller measures (`[sensors]`, see [`SensorSpec`]). Default: the exact
+    /// state, as the paper assumes.
+    #[serde(default, skip_serializing_if = "SensorSpec::is_exact")]
+    pub sensors: SensorSpec,
+    /// How its input reaches the plant (`[actuator]`, see [`ActuatorSpec`]). Default: at once
+    /// and unquantized.
+    #[serde(default, skip_serializing_if = "ActuatorSpec::is_ideal")]
+    pub actuator: ActuatorSpec,
     #[serde(default)]
     pub barrier: BarrierSpec,
     #[serde(default)]
@@ -157,7 +165,7 @@ pub struct PlantSpec {
     /// (`[plant.friction]`, see [`FrictionSpec`]). Default: none (the URDF's own).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub friction: Option<FrictionSpec>,
-    /// End stops link 1 hits (`[[plant.end_stops]]`, see [`EndStopSpec`]; rapier plant
+    /// End stops a link hits (`[[plant.end_stops]]`, see [`EndStopSpec`]; rapier plant
     /// only). Default: none.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub end_stops: Vec<EndStopSpec>,
@@ -527,6 +535,76 @@ pub struct SaturationSpec {
     /// Default 0 = each stage's URDF limit (`voltage_limit` / `current_limit`; Quanser's DAC:
     /// 10 V).
     pub limit_v: f64,
+}
+
+/// The measurement model of the sampled loop (`crate::sim::sensors`; sampled coupling only):
+/// encoders on θ and α, seeded noise, velocity estimation. Every stage gets the same.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorSpec {
+    /// Encoder counts per revolution on θ and α (Quanser's SRV02: 4096 in quadrature, 8192
+    /// with the high-resolution option). Default 0: exact angles.
+    pub encoder_counts: u32,
+    /// σ of the additive Gaussian noise on each measured angle, degrees, ≥ 0. Default 0.
+    pub noise_deg: f64,
+    /// The noise generator's seed. Default 1.
+    pub seed: u64,
+    /// `exact` (default: the true rates) or `filtered` (the filtered difference
+    /// ωc s/(s + ωc) of the measured angles, Tustin at the period).
+    pub velocity: crate::sim::sensors::VelocityEstimate,
+    /// The velocity filter's cut-off ωc/2π, Hz, > 0. Default 50 (Quanser's courseware).
+    pub velocity_cutoff_hz: f64,
+}
+
+impl Default for SensorSpec {
+    fn default() -> Self {
+        SensorSpec {
+            encoder_counts: 0,
+            noise_deg: 0.0,
+            seed: 1,
+            velocity: crate::sim::sensors::VelocityEstimate::Exact,
+            velocity_cutoff_hz: 50.0,
+        }
+    }
+}
+
+impl SensorSpec {
+    /// Whether the controller gets the exact state (the table can be left out).
+    pub fn is_exact(&self) -> bool {
+        *self == SensorSpec::default()
+    }
+}
+
+/// The actuation model of the sampled loop (`crate::sim::sensors`; sampled coupling only).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ActuatorSpec {
+    /// Whole control periods between a sample and the application of its input (the
+    /// computation delay). Default 0.
+    pub delay_periods: u32,
+    /// DAC resolution in bits over ±`dac_range` (Quanser's Q8: 16 bits over ±10 V), 1…32.
+    /// Default 0: no quantization.
+    pub dac_bits: u32,
+    /// The DAC's range ±range, in the input's unit (V, or A for a current drive). Default 0:
+    /// each stage's URDF limit (`voltage_limit` / `current_limit`).
+    pub dac_range: f64,
+}
+
+impl Default for ActuatorSpec {
+    fn default() -> Self {
+        ActuatorSpec {
+            delay_periods: 0,
+            dac_bits: 0,
+            dac_range: 0.0,
+        }
+    }
+}
+
+impl ActuatorSpec {
+    /// Whether the input is applied at once and unquantized (the table can be left out).
+    pub fn is_ideal(&self) -> bool {
+        *self == ActuatorSpec::default()
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

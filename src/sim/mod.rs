@@ -4,10 +4,12 @@
 //!
 //! # Timing (sampled coupling)
 //! Time is t_k = k·T from an integer tick counter k (never a running float sum). At each tick:
-//! 1. sample the plant: x_k = x(t_k) (exact state, no noise);
+//! 1. sample the plant: x_k = x(t_k) (the exact state, or with [`SimConfig::sensors`] its
+//!    measurement: encoders, noise, estimated velocities, [`sensors`]);
 //! 2. the controller computes u_k (one input per stage) from (x_k, r(t_k), z_k) (each stage's
 //!    r(t_k) from a [`TickSampler`]);
-//! 3. saturate (if the scenario turns saturation on) to get the applied input;
+//! 3. saturate (if the scenario turns saturation on), then with [`SimConfig::actuator`]
+//!    quantize by the DAC and delay by whole periods, to get the applied input;
 //! 4. record (metrics at every tick, the trajectory every `record_every`-th tick);
 //! 5. hold u_k while the plant advances over [t_k, t_k + T] (its own substeps), and integrate
 //!    the controller's internal states over the same interval, the sample x_k held: by forward
@@ -27,7 +29,9 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod sensors;
 pub mod stiff;
+pub use sensors::{ActuatorConfig, SensorConfig};
 pub use stiff::{run_stiff, SolverLog, StiffConfig};
 
 use crate::control::{Controller, Eval, StageEval, MAX_CTRL_STATES};
@@ -82,6 +86,10 @@ pub struct SimConfig {
     pub coupling: Coupling,
     /// |u_j| limit per stage (V or A, by the stage's drive), if saturation is on.
     pub saturation: Option<Vec<f64>>,
+    /// What the controller measures, if not the exact state (sampled coupling only).
+    pub sensors: Option<SensorConfig>,
+    /// How the input is applied, if not at once and unquantized (sampled coupling only).
+    pub actuator: Option<ActuatorConfig>,
     pub on_escape: OnEscape,
     pub metrics: MetricsConfig,
     /// Initial plant state, stage-major [y1, ẏ1, θ1, θ̇1, y2, …] (rad, rad/s).
@@ -720,6 +728,12 @@ fn sampled<const S: usize, P: Plant + ?Sized, C: Controller + ?Sized>(
     let mut rk = Rk4::new(nz);
     let mut memo = RefMemo::new(n);
     let limit = cfg.saturation.as_deref();
+    let mut sensors = cfg
+        .sensors
+        .clone()
+        .map(|c| sensors::Sensors::new(c, n, cfg.period));
+    let mut actuator = cfg.actuator.as_ref().map(|c| sensors::Actuator::new(c, n));
+    let mut xmbuf = vec![0.0; if sensors.is_some() { 4 * n } else { 0 }];
     let (x, u, z) = (&mut xbuf[..4 * n], &mut ubuf[..n], &mut z[..nz]);
     let samplers = &mut samplers[..n];
     let r = &mut r[..n];
@@ -729,8 +743,19 @@ fn sampled<const S: usize, P: Plant + ?Sized, C: Controller + ?Sized>(
         for (s, ts) in r.iter_mut().zip(samplers.iter_mut()) {
             *s = ts.sample(k);
         }
-        controller.eval(t, x, r, z, &mut ev);
+        // What the controller sees: the exact sample, or the sensors' measurement of it.
+        let xc: &[f64] = match sensors.as_mut() {
+            None => x,
+            Some(s) => {
+                s.measure(k, x, &mut xmbuf);
+                &xmbuf
+            }
+        };
+        controller.eval(t, xc, r, z, &mut ev);
         saturate(&ev.stages, limit, u);
+        if let Some(a) = actuator.as_mut() {
+            a.apply(u);
+        }
         // One sum carries any NaN or ∞ (a sum of finite values overflows only past 1e308,
         // where the run is garbage anyway): one test per tick instead of one per value.
         let sum: f64 = x.iter().sum::<f64>() + u.iter().sum::<f64>() + z.iter().sum::<f64>();
@@ -747,7 +772,7 @@ fn sampled<const S: usize, P: Plant + ?Sized, C: Controller + ?Sized>(
             match cfg.ctrl_integrator {
                 CtrlIntegrator::Euler => {
                     if i > 0 {
-                        controller.eval(ts, x, memo.get(ts, refs), z, &mut ev_stage);
+                        controller.eval(ts, xc, memo.get(ts, refs), z, &mut ev_stage);
                         books.check(ts, &ev_stage);
                     }
                     let zdot = if i == 0 { &ev.zdot } else { &ev_stage.zdot };
@@ -758,7 +783,7 @@ fn sampled<const S: usize, P: Plant + ?Sized, C: Controller + ?Sized>(
                 }
                 CtrlIntegrator::Rk4 => {
                     let mut f = |tt: f64, zz: &[f64], dz: &mut [f64]| {
-                        controller.eval(tt, x, memo.get(tt, refs), zz, &mut ev_stage);
+                        controller.eval(tt, xc, memo.get(tt, refs), zz, &mut ev_stage);
                         books.check(tt, &ev_stage);
                         dz.copy_from_slice(&ev_stage.zdot[..dz.len()]);
                     };

@@ -101,7 +101,8 @@ fn what_was_compared(s: &mut String, set: &CompareSet, results: &[RunResult]) {
     let _ = writeln!(s, "## What was compared\n");
     let _ = writeln!(
         s,
-        "Every controller reads the same measured state x = [y, ẏ, θ, θ̇] (exact samples, no noise), uses the same nominal model \
+        "In each scenario every controller reads the same measured state x = [y, ẏ, θ, θ̇] (exact samples unless the scenario's \
+sensors say otherwise: the table below), uses the same nominal model \
 (the URDF's paper Table 1 values; the ±20 % stiffness cases change only the simulated plant), runs with the same timing and \
 the same saturation setting, and is tuned once by the rule below — not per scenario.\n"
     );
@@ -126,7 +127,7 @@ fn on_what(s: &mut String, set: &CompareSet, opts: &CompareOptions) {
     let _ = writeln!(s, "## On what\n");
     let _ = writeln!(
         s,
-        "| scenario | reference | true stiffness | disturbance TL (rad/s²) | coupling, period, duration | saturation |\n|---|---|---|---|---|---|"
+        "| scenario | reference | true stiffness | disturbance TL (rad/s²) | coupling, period, duration | saturation | sensors, actuator |\n|---|---|---|---|---|---|---|"
     );
     for sc in &set.scenarios {
         let d = &sc.spec.plant.disturbance;
@@ -147,19 +148,48 @@ fn on_what(s: &mut String, set: &CompareSet, opts: &CompareOptions) {
             .map_or("off".to_string(), |l| format!("±{} V", l[0]));
         let _ = writeln!(
             s,
-            "| {} | {} | {} × nominal | {dist} | {coupling}, {} s, {duration} s | {sat} |",
+            "| {} | {} | {} × nominal | {dist} | {coupling}, {} s, {duration} s | {sat} | {} |",
             sc.spec.name,
             describe_references(&sc.spec.reference),
             sc.spec.plant.stiffness_scale,
-            fmt_num(sc.sim.period)
+            fmt_num(sc.sim.period),
+            describe_io(&sc.spec.sensors, &sc.spec.actuator)
         );
     }
     let _ = writeln!(
         s,
-        "\nThe period is the paper's 1e-5 s for every controller (the barrier ISMC's differentiator needs ≤ 2.78e-5 s with RK4, and a fair \
-comparison uses one timing for all). Metrics are defined in `src/metrics/mod.rs` (degrees; `_after_<a>s` = over t ≥ a s; \
+        "\nEvery controller of a scenario runs at that scenario's period (the paper's is 1e-5 s: the barrier ISMC's differentiator needs \
+≤ 2.78e-5 s with RK4, and a fair comparison uses one timing for all). Metrics are defined in `src/metrics/mod.rs` (degrees; `_after_<a>s` = over t ≥ a s; \
 `vm_total_variation_per_s` is the chattering index Σ|ΔVm|/T over every tick). Lower is better for every ranked metric.\n"
     );
+}
+
+/// The sensor and actuator models of a scenario in a few words ("exact" for the paper's).
+fn describe_io(sens: &crate::scenario::SensorSpec, act: &crate::scenario::ActuatorSpec) -> String {
+    let mut parts = Vec::new();
+    if sens.encoder_counts > 0 {
+        parts.push(format!("{}-count encoders", sens.encoder_counts));
+    }
+    if sens.noise_deg > 0.0 {
+        parts.push(format!("noise σ {}°", sens.noise_deg));
+    }
+    if sens.velocity == crate::sim::sensors::VelocityEstimate::Filtered {
+        parts.push(format!(
+            "velocities filtered at {} Hz",
+            sens.velocity_cutoff_hz
+        ));
+    }
+    if act.dac_bits > 0 {
+        parts.push(format!("{}-bit DAC", act.dac_bits));
+    }
+    if act.delay_periods > 0 {
+        parts.push(format!("delay {} period(s)", act.delay_periods));
+    }
+    if parts.is_empty() {
+        "exact".into()
+    } else {
+        parts.join(", ")
+    }
 }
 
 /// One scenario on one plant: its metrics table, ranking, overlay figure and claim check;
