@@ -15,6 +15,7 @@
 //! - [`report`]: CSV, JSON, plots, summary tables, atomic file writes;
 //! - [`compare`]: every controller on every scenario, and the comparison's report;
 //! - [`validate`]: the rapier plant against the analytic model;
+//! - [`sweep`]: parameter sweeps, Monte Carlo studies and their shards;
 //! - [`embedded`], [`text`], [`progress`]: the embedded scenario files, presentation helpers
 //!   and progress bars shared by the commands.
 
@@ -34,6 +35,7 @@ pub mod report;
 pub mod scenario;
 pub mod signals;
 pub mod sim;
+pub mod sweep;
 pub mod text;
 pub mod validate;
 

@@ -195,6 +195,47 @@ Exit codes: 0 written; 1 I/O failure; 2 bad input (spec file or arguments)."
         #[arg(long)]
         print_spec: bool,
     },
+    /// Parameter sweeps and Monte Carlo studies of one scenario (a sweep file, TOML).
+    #[command(
+        long_about = "Run a sweep file: one base scenario, [[axis]] tables that vary fields of its TOML (grid values, ranges, seeded random draws), every case in parallel (--jobs). The sweep file is checked before any case runs: every axis value is resolved on the base scenario, and so are the corners; a bad file stops with exit code 2 and an error naming the file, the axis and the fix, before anything is written. The total work (controller ticks over all cases) must stay under --max-total-ticks.
+
+Writes <out>/<name>/: sweep.toml (the sweep as resolved), base.toml (the base scenario with [set]), results.csv (one row per case: case, the axis values, plant, controller, status, message, every metric of metrics.json; byte-identical whatever the thread count), summary.md and plots (heatmap, lines, histograms). --keep-trajectories also writes each case's run under runs/case_<k>/.
+
+--shard K/N runs only the cases k with k mod N = K into <out>/<name>.shard-K-of-N/ (with shard.json); `flexarm sweep merge DIR...` checks that the folders are the N shards of one sweep and writes <out>/<name>/ as one unsharded run would (results.csv byte-identical). File format, examples, a Slurm job array and GNU parallel: docs/SWEEPS.md.
+
+Exit codes: 0 the sweep ran (a case that diverges or fails is a row with its status); 1 I/O failure; 2 bad input."
+    )]
+    Sweep(SweepArgs),
+}
+
+/// `flexarm sweep FILE` or `flexarm sweep merge DIR...`.
+#[derive(Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+struct SweepArgs {
+    #[command(subcommand)]
+    merge: Option<SweepCommand>,
+    /// The sweep file (TOML; docs/SWEEPS.md).
+    #[arg(required = true)]
+    file: Option<PathBuf>,
+    /// Run only the cases k with k mod N = K (0 ≤ K < N), into <out>/<name>.shard-K-of-N/.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
+    /// Also write each case's scenario.toml, trajectory.csv and metrics.json under runs/case_<k>/.
+    #[arg(long)]
+    keep_trajectories: bool,
+    /// Refuse a sweep (or shard) above this many controller ticks in all (default 1e11).
+    #[arg(long, value_name = "TICKS")]
+    max_total_ticks: Option<f64>,
+}
+
+#[derive(Subcommand)]
+enum SweepCommand {
+    /// Merge the shard folders of one sweep into <out>/<name>/ (results.csv as one unsharded run).
+    Merge {
+        /// The shard folders (<out>/<name>.shard-K-of-N/), all N of them.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+    },
 }
 
 /// The `--preset` of `flexarm arm`.
@@ -289,6 +330,9 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
     {
         return run_compare(scenarios, set.as_deref(), *plant, *duration, &cli.common);
     }
+    if let Some(Command::Sweep(args)) = &cli.command {
+        return run_sweep(args, &cli.common);
+    }
     let scenarios = match &cli.command {
         None => on_plants(Scenario::embedded(), Some(PlantChoice::Both.kinds()))?,
         Some(Command::Run { scenarios, plant }) => {
@@ -328,7 +372,9 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
             };
             return run_validate(&opts, &cli.common);
         }
-        Some(Command::Compare { .. } | Command::Arm { .. }) => unreachable!("dispatched above"),
+        Some(Command::Compare { .. } | Command::Arm { .. } | Command::Sweep(_)) => {
+            unreachable!("dispatched above")
+        }
     };
     run_and_report(&scenarios, &cli.common)
 }
@@ -456,6 +502,46 @@ fn run_compare(
         results.len(),
         start.elapsed().as_secs_f64(),
         report.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn run_sweep(args: &SweepArgs, common: &Common) -> Result<ExitCode> {
+    use flexarm::sweep::{self, Sweep, SweepOptions};
+    let start = std::time::Instant::now();
+    let outcome = match (&args.merge, &args.file) {
+        (Some(SweepCommand::Merge { dirs }), _) => {
+            sweep::merge(dirs, &common.out, !common.no_plots)?
+        }
+        (None, Some(file)) => {
+            let sw = Sweep::from_file(file)?;
+            let opts = SweepOptions {
+                shard: args
+                    .shard
+                    .as_deref()
+                    .map(sweep::run::parse_shard)
+                    .transpose()?,
+                keep_trajectories: args.keep_trajectories,
+                max_total_ticks: args
+                    .max_total_ticks
+                    .unwrap_or(sweep::DEFAULT_MAX_TOTAL_TICKS),
+                progress: !common.quiet,
+                plots: !common.no_plots,
+            };
+            sweep::run::run(&sw, &common.out, &opts)?
+        }
+        (None, None) => {
+            return Err(Error::Usage(
+                "sweep: give a sweep file or `merge DIR...`".into(),
+            ))
+        }
+    };
+    println!(
+        "{} cases ({} not ok) in {:.1} s; results: {}",
+        outcome.rows,
+        outcome.not_ok,
+        start.elapsed().as_secs_f64(),
+        outcome.dir.display()
     );
     Ok(ExitCode::SUCCESS)
 }

@@ -87,7 +87,7 @@ pub fn trajectory_csv(t: &Trajectory, with_surfaces: bool) -> String {
 /// Shortest round-trip decimal: plain (`0.61`) for 1e-4 ≤ |v| < 1e15 and 0, scientific
 /// (`4.8e-17`) otherwise, where the plain form would spell out many zeros. Both forms parse back
 /// to the same f64.
-fn push_number(out: &mut String, v: f64) {
+pub fn push_number(out: &mut String, v: f64) {
     let a = v.abs();
     if v == 0.0 || (1e-4..1e15).contains(&a) {
         let _ = write!(out, "{v}");
@@ -98,47 +98,75 @@ fn push_number(out: &mut String, v: f64) {
 
 /// `metrics.json`: the metrics plus the run's identity and how it ended.
 pub fn metrics_json(scenario: &Scenario, plant: &str, out: &RunOutput) -> String {
-    let mut map = serde_json::Map::new();
-    map.insert("scenario".into(), scenario.spec.name.clone().into());
-    map.insert("plant".into(), plant.into());
-    map.insert("controller".into(), out.controller.into());
-    map.insert("completed".into(), out.stopped.is_none().into());
-    map.insert(
-        "stop_reason".into(),
+    let map: serde_json::Map<String, serde_json::Value> =
+        metrics_entries(scenario, plant, out).into_iter().collect();
+    serde_json::to_string_pretty(&serde_json::Value::Object(map)).expect("JSON map serialises")
+        + "\n"
+}
+
+/// The key/value pairs of `metrics.json`, in its order (the sweep's `results.csv` takes its
+/// metric columns from them).
+pub fn metrics_entries(
+    scenario: &Scenario,
+    plant: &str,
+    out: &RunOutput,
+) -> Vec<(String, serde_json::Value)> {
+    let mut map: Vec<(String, serde_json::Value)> = Vec::new();
+    insert(&mut map, "scenario", scenario.spec.name.clone().into());
+    insert(&mut map, "plant", plant.into());
+    insert(&mut map, "controller", out.controller.into());
+    insert(&mut map, "completed", out.stopped.is_none().into());
+    insert(
+        &mut map,
+        "stop_reason",
         out.stopped.as_ref().map(|e| e.to_string()).into(),
     );
     for (k, v) in Metrics::run_entries(&out.metrics, &out.stage_metrics, out.max_tip_error) {
-        map.insert(k, v);
+        insert(&mut map, &k, v);
     }
     if let Some(log) = &out.solver {
         let (hmin, hmax) = log.step_range();
         let st = &log.stats;
-        map.insert("stiff_steps_accepted".into(), st.accepted.into());
-        map.insert(
-            "stiff_steps_rejected".into(),
+        insert(&mut map, "stiff_steps_accepted", st.accepted.into());
+        insert(
+            &mut map,
+            "stiff_steps_rejected",
             (st.rejected + st.newton_failures).into(),
         );
-        map.insert("stiff_min_step_s".into(), hmin.into());
-        map.insert("stiff_max_step_s".into(), hmax.into());
-        map.insert("stiff_f_evals".into(), st.f_evals.into());
-        map.insert("stiff_handover_s".into(), log.handover.into());
+        insert(&mut map, "stiff_min_step_s", hmin.into());
+        insert(&mut map, "stiff_max_step_s", hmax.into());
+        insert(&mut map, "stiff_f_evals", st.f_evals.into());
+        insert(&mut map, "stiff_handover_s", log.handover.into());
     }
     if let Some((log, dropped)) = &out.contacts {
         let max = |f: fn(&crate::plant::ContactEvent) -> f64| log.iter().map(f).fold(0.0, f64::max);
-        map.insert("contacts".into(), (log.len() as u64 + dropped).into());
-        map.insert(
-            "contact_first_s".into(),
+        insert(&mut map, "contacts", (log.len() as u64 + dropped).into());
+        insert(
+            &mut map,
+            "contact_first_s",
             log.first().map(|e| e.t_start).into(),
         );
-        map.insert(
-            "contact_max_penetration_m".into(),
+        insert(
+            &mut map,
+            "contact_max_penetration_m",
             max(|e| e.max_penetration).into(),
         );
-        map.insert("contact_max_impulse_ns".into(), max(|e| e.impulse).into());
-        map.insert("contact_peak_force_n".into(), max(|e| e.peak_force).into());
+        insert(
+            &mut map,
+            "contact_max_impulse_ns",
+            max(|e| e.impulse).into(),
+        );
+        insert(
+            &mut map,
+            "contact_peak_force_n",
+            max(|e| e.peak_force).into(),
+        );
     }
-    serde_json::to_string_pretty(&serde_json::Value::Object(map)).expect("JSON map serialises")
-        + "\n"
+    map
+}
+
+fn insert(map: &mut Vec<(String, serde_json::Value)>, k: &str, v: serde_json::Value) {
+    map.push((k.to_string(), v));
 }
 
 /// `contacts.csv`: one row per contact episode with an end stop (`docs/OUTPUTS.md`): SI units,

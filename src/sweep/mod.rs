@@ -1,0 +1,210 @@
+//! Parameter sweeps and Monte Carlo studies (`flexarm sweep`): one base scenario, axes that
+//! vary fields of its TOML (grid values, ranges, seeded random draws), every case run in
+//! parallel, one row per case in `results.csv`, a `summary.md` and plots; sharded runs for
+//! clusters, merged back into the same files. The file format and the outputs are in
+//! `docs/SWEEPS.md`.
+//!
+//! Case k of a sweep with grid points G and samples S: k = g·S + s, g row-major over the grid
+//! axes in file order (the last varies fastest), s the draw. Its scenario is the base TOML with
+//! `[set]` merged in and each axis's value set at its path, parsed by the scenario's strict
+//! schema and resolved by it, so the scenario's rules live in one place. Draws come from a
+//! counter-based stream per (seed, case, axis) ([`rng`]): the same whatever the thread count
+//! or the shard.
+//!
+//! Files: [`spec`] (the schema), [`plan`] (axes, cases, checks), [`rng`] (the draws),
+//! [`run`] (running, `results.csv`, shards and merge), [`summary`] (`summary.md` from
+//! `results.csv`), [`plot`] (heatmap, lines with bands, histograms).
+
+pub mod plan;
+pub mod plot;
+pub mod rng;
+pub mod run;
+pub mod spec;
+pub mod summary;
+
+use std::path::{Path, PathBuf};
+
+pub use plan::{Axis, AxisKind, Layout};
+pub use run::{merge, SweepOptions, SweepOutcome};
+pub use spec::SweepSpec;
+
+use crate::error::{Error, Result};
+use crate::scenario::toml_error;
+
+/// Default of `--max-total-ticks`: 1e11 controller ticks over all cases (5e4 runs of the
+/// paper's 20 s at 1e-5 s; about 4 hours of the analytic SRV02 loop on 2 cores).
+pub const DEFAULT_MAX_TOTAL_TICKS: f64 = 1e11;
+
+/// A sweep file, parsed and checked: every axis value resolved on the base, the corners too.
+pub struct Sweep {
+    pub spec: SweepSpec,
+    /// The sweep file, for messages.
+    pub source: String,
+    pub layout: Layout,
+    pub base: plan::Base,
+    /// The metric columns of `results.csv`: the keys of `metrics.json` of every checked
+    /// scenario (base, axis values, corners), in order of first appearance.
+    pub metric_columns: Vec<String>,
+    /// Ticks of every case when no axis changes the timing (else per case, [`plan::ticks_of`]).
+    uniform_ticks: Option<u64>,
+}
+
+impl Sweep {
+    /// Reads, parses and checks a sweep file.
+    pub fn from_file(path: &Path) -> Result<Sweep> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Self::from_str(
+            &text,
+            &path.display().to_string(),
+            &dir,
+            &crate::text::file_stem(path),
+        )
+    }
+
+    /// Parses and checks sweep text: `source` names it in errors, `dir` resolves `base`, `stem`
+    /// is the default name.
+    pub fn from_str(text: &str, source: &str, dir: &Path, stem: &str) -> Result<Sweep> {
+        let mut spec: SweepSpec = toml::from_str(text).map_err(|e| toml_error(text, source, &e))?;
+        if spec.name.is_empty() {
+            spec.name = stem.to_string();
+        }
+        if spec.name.is_empty() || spec.name.contains(['/', '\\']) || spec.name.starts_with('.') {
+            return Err(Error::scenario(
+                source,
+                "name",
+                format!(
+                    "'{}': must be a non-empty file name without '/' (it names the output folder)",
+                    spec.name
+                ),
+            ));
+        }
+        if spec.axes.is_empty() {
+            return Err(Error::scenario(
+                source,
+                "axis",
+                "no [[axis]] table: give at least one axis (field and values, range or draw)",
+            ));
+        }
+        let layout = Layout::new(&spec, source)?;
+        let base = plan::Base::load(&spec.base, &spec.set, dir, source)?;
+        let checked = plan::check_scenarios(&base, &layout, source)?;
+        let metric_columns = run::metric_columns(&checked)?;
+        for m in &spec.plot_metrics {
+            if !metric_columns.contains(m) {
+                return Err(Error::scenario(
+                    source,
+                    "plot_metrics",
+                    format!(
+                        "'{m}' is not a metric of these runs; choose among {}",
+                        metric_columns.join(", ")
+                    ),
+                ));
+            }
+        }
+        let timing_axis = layout.axes.iter().any(
+            |a| matches!(a.path.first(), Some(plan::Seg::Key(k)) if k == "timing" || k == "plant"),
+        );
+        let uniform_ticks = (!timing_axis).then(|| checked[0].sim.ticks);
+        Ok(Sweep {
+            spec,
+            source: source.to_string(),
+            layout,
+            base,
+            metric_columns,
+            uniform_ticks,
+        })
+    }
+
+    /// Number of cases.
+    pub fn cases(&self) -> u64 {
+        self.layout.cases()
+    }
+
+    /// The ticks of case `k` (as its scenario will count them, or the estimate from its TOML).
+    pub fn ticks(&self, k: u64) -> u64 {
+        if let Some(t) = self.uniform_ticks {
+            return t;
+        }
+        match self.layout.values(k) {
+            Ok(v) => self
+                .base
+                .with(&self.layout.axes, &v)
+                .map_or(0, |t| plan::ticks_of(&t)),
+            Err(_) => 0,
+        }
+    }
+
+    /// The resolved sweep file: every default written out, `base` made absolute (so a shard
+    /// runs from anywhere), then the base scenario's TOML with `[set]` merged in, as comments
+    /// are not kept: both are what the case scenarios are built from.
+    pub fn resolved_toml(&self) -> String {
+        let mut spec = self.spec.clone();
+        let base = Path::new(&self.base.source);
+        spec.base = base
+            .canonicalize()
+            .unwrap_or_else(|_| PathBuf::from(base))
+            .display()
+            .to_string();
+        spec.samples = self
+            .layout
+            .axes
+            .iter()
+            .any(|a| !a.is_grid())
+            .then_some(self.layout.samples);
+        let body = toml::to_string(&spec).expect("a sweep spec serialises");
+        format!(
+            "# Resolved from {} by flexarm {}: every default filled in; {} cases.\n{body}",
+            self.source,
+            env!("CARGO_PKG_VERSION"),
+            self.cases()
+        )
+    }
+
+    /// The base scenario's TOML as the cases start from it (`[set]` merged in).
+    pub fn base_toml(&self) -> String {
+        toml::to_string(&self.base.table).expect("a TOML table serialises")
+    }
+
+    /// Builds case `k`'s scenario (the values, their labels, and the scenario or why it was
+    /// refused).
+    pub fn case(&self, k: u64) -> (Vec<String>, Result<crate::scenario::Scenario>, toml::Table) {
+        let values = match self.layout.values(k) {
+            Ok(v) => v,
+            Err(e) => {
+                let labels = vec![String::new(); self.layout.axes.len()];
+                return (labels, Err(e), self.base.table.clone());
+            }
+        };
+        let labels = self.layout.labels(k, &values);
+        match self.base.with(&self.layout.axes, &values) {
+            Ok(t) => {
+                let sc = self.base.scenario(t.clone(), &format!("case {k}"));
+                (labels, sc, t)
+            }
+            Err((i, m)) => (
+                labels,
+                Err(Error::scenario(
+                    &self.source,
+                    &self.layout.axes[i].name(i),
+                    m,
+                )),
+                self.base.table.clone(),
+            ),
+        }
+    }
+}
+
+/// FNV-1a, 64 bit (Fowler, Noll, Vo): the identity of a sweep's resolved files, stored in each
+/// shard's folder and compared by `merge`. Not a cryptographic hash: it catches shards of
+/// different sweeps, not forgeries.
+pub fn fnv1a64(parts: &[&[u8]]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in parts {
+        for &b in *p {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
+}
