@@ -210,7 +210,7 @@ Exit codes: 0 the sweep ran (a case that diverges or fails is a row with its sta
 
 /// `flexarm sweep FILE` or `flexarm sweep merge DIR...`.
 #[derive(Args)]
-#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+#[command(subcommand_negates_reqs = true)]
 struct SweepArgs {
     #[command(subcommand)]
     merge: Option<SweepCommand>,

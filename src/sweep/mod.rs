@@ -139,6 +139,18 @@ impl Sweep {
     /// runs from anywhere), then the base scenario's TOML with `[set]` merged in, as comments
     /// are not kept: both are what the case scenarios are built from.
     pub fn resolved_toml(&self) -> String {
+        let body = toml::to_string(&self.resolved_spec()).expect("a sweep spec serialises");
+        format!(
+            "# Resolved from {} by flexarm {}: every default filled in; {} cases.\n{body}",
+            self.source,
+            env!("CARGO_PKG_VERSION"),
+            self.cases()
+        )
+    }
+
+    /// The spec as `sweep.toml` writes it (what a merge of shards reads back, so the summary
+    /// of a run and of a merge start from the same text).
+    pub fn resolved_spec(&self) -> SweepSpec {
         let mut spec = self.spec.clone();
         let base = Path::new(&self.base.source);
         spec.base = base
@@ -152,13 +164,7 @@ impl Sweep {
             .iter()
             .any(|a| !a.is_grid())
             .then_some(self.layout.samples);
-        let body = toml::to_string(&spec).expect("a sweep spec serialises");
-        format!(
-            "# Resolved from {} by flexarm {}: every default filled in; {} cases.\n{body}",
-            self.source,
-            env!("CARGO_PKG_VERSION"),
-            self.cases()
-        )
+        spec
     }
 
     /// The base scenario's TOML as the cases start from it (`[set]` merged in).

@@ -384,7 +384,7 @@ pub fn run(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<SweepOutcom
         } else {
             files.extend(super::summary::write(
                 tmp,
-                &sweep.spec,
+                &sweep.resolved_spec(),
                 &sweep.layout,
                 &csv_path,
                 opts.plots,
@@ -596,10 +596,12 @@ pub fn merge(dirs: &[PathBuf], out: &Path, plots: bool) -> Result<SweepOutcome> 
             r.read_line(&mut h).map_err(|e| Error::io(&p, e))?;
             match &header {
                 None => header = Some(h),
-                Some(h0) if *h0 != h => return Err(Error::Usage(format!(
+                Some(h0) if *h0 != h => {
+                    return Err(Error::Usage(format!(
                     "{}: its header differs from the first shard's: shards of different builds?",
                     p.display()
-                ))),
+                )))
+                }
                 _ => {}
             }
             readers.push((p, r));

@@ -1,0 +1,483 @@
+//! `flexarm sweep`: through the library (case numbering, draws) and through the binary
+//! (thread-count and shard independence of results.csv, refusals before any output, failing
+//! cases as rows). Every sweep here is short (analytic plant, ≤ 0.1 s per case).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use flexarm::sweep::{Layout, SweepSpec};
+
+fn scratch(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("flexarm-sweep-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn flexarm(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// A shipped scenario's absolute path, for `base = ...`.
+fn shipped(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(format!("{name}.toml"))
+        .display()
+        .to_string()
+}
+
+/// Writes a sweep file `name.toml` into `dir` with `base` = the paper's sine and `body`.
+fn sweep_file(dir: &Path, name: &str, body: &str) -> PathBuf {
+    let p = dir.join(format!("{name}.toml"));
+    let text = format!(
+        "name = \"{name}\"\nbase = \"{}\"\n{body}",
+        shipped("paper_sine")
+    );
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn ok(o: &Output) {
+    assert!(
+        o.status.success(),
+        "exit {:?}: {}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// A mixed sweep (3 grid points × 3 draws, 0.05 s each).
+const MIXED: &str = r#"
+seed = 7
+samples = 3
+[set.timing]
+duration_s = 0.05
+[[axis]]
+field = "plant.stiffness_scale"
+values = [0.8, 1.0, 1.2]
+[[axis]]
+field = "plant.disturbance.amplitude"
+draw = { dist = "uniform", low = 0.0, high = 1.0 }
+"#;
+
+/// The same sweep with 1 and with 2 worker threads writes the same results.csv, byte for
+/// byte (rows in case order, numbers in shortest round-trip form).
+#[test]
+fn results_csv_is_byte_identical_with_1_and_2_threads() {
+    let dir = scratch("threads");
+    let f = sweep_file(&dir, "mixed", MIXED);
+    let (o1, o2) = (dir.join("j1"), dir.join("j2"));
+    ok(&flexarm(&[
+        "sweep",
+        "-q",
+        "--no-plots",
+        "-j",
+        "1",
+        "-o",
+        s(&o1),
+        s(&f),
+    ]));
+    ok(&flexarm(&[
+        "sweep",
+        "-q",
+        "--no-plots",
+        "-j",
+        "2",
+        "-o",
+        s(&o2),
+        s(&f),
+    ]));
+    let a = std::fs::read(o1.join("mixed/results.csv")).unwrap();
+    let b = std::fs::read(o2.join("mixed/results.csv")).unwrap();
+    assert_eq!(a, b);
+    let text = String::from_utf8(a).unwrap();
+    assert_eq!(text.lines().count(), 1 + 9, "{text}");
+    assert!(text.starts_with(
+        "case,plant.stiffness_scale,plant.disturbance.amplitude,plant,controller,status,message,max_abs_e1_deg,"
+    ));
+}
+
+/// Three shards run as three processes at once, then merged: results.csv and summary.md are
+/// byte-identical to the unsharded run's. Merging two shards only, or a shard twice, or
+/// shards of another sweep, is refused (exit 2).
+#[test]
+fn shards_run_as_processes_merge_to_the_unsharded_run() {
+    let dir = scratch("shards");
+    let f = sweep_file(&dir, "mixed", MIXED);
+    let whole = dir.join("whole");
+    let shards = dir.join("shards");
+    ok(&flexarm(&[
+        "sweep",
+        "-q",
+        "--no-plots",
+        "-o",
+        s(&whole),
+        s(&f),
+    ]));
+    let children: Vec<_> = (0..3)
+        .map(|k| {
+            Command::new(env!("CARGO_BIN_EXE_flexarm"))
+                .args(["sweep", "-q", "-j", "1", "-o", s(&shards), s(&f)])
+                .args(["--shard", &format!("{k}/3")])
+                .output()
+        })
+        .collect();
+    for c in children {
+        ok(&c.unwrap());
+    }
+    let parts: Vec<String> = (0..3)
+        .map(|k| s(&shards.join(format!("mixed.shard-{k}-of-3"))).to_string())
+        .collect();
+    let merged = dir.join("merged");
+    let mut args = vec!["sweep", "-q", "--no-plots", "-o", s(&merged), "merge"];
+    args.extend(parts.iter().map(String::as_str));
+    ok(&flexarm(&args));
+    for file in ["results.csv", "summary.md"] {
+        assert_eq!(
+            std::fs::read(whole.join("mixed").join(file)).unwrap(),
+            std::fs::read(merged.join("mixed").join(file)).unwrap(),
+            "{file}"
+        );
+    }
+    // Two of three shards.
+    let o = flexarm(&[
+        "sweep",
+        "-q",
+        "-o",
+        s(&merged),
+        "merge",
+        &parts[0],
+        &parts[1],
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("missing shard(s) 2/3"));
+    // A shard twice.
+    let o = flexarm(&[
+        "sweep",
+        "-q",
+        "-o",
+        s(&merged),
+        "merge",
+        &parts[0],
+        &parts[0],
+        &parts[1],
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("given twice"));
+    // A shard of another sweep (another seed).
+    let g = sweep_file(&dir, "mixed", &MIXED.replace("seed = 7", "seed = 8"));
+    let other = dir.join("other");
+    ok(&flexarm(&[
+        "sweep",
+        "-q",
+        "-o",
+        s(&other),
+        "--shard",
+        "2/3",
+        s(&g),
+    ]));
+    let o2 = other.join("mixed.shard-2-of-3");
+    let o = flexarm(&[
+        "sweep",
+        "-q",
+        "-o",
+        s(&merged),
+        "merge",
+        &parts[0],
+        &parts[1],
+        s(&o2),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("different sweeps"));
+}
+
+/// Bad sweep files and options stop with exit code 2 and a message naming the file and the
+/// field, and write no output folder.
+#[test]
+fn bad_sweeps_exit_2_naming_the_field_before_writing_anything() {
+    let dir = scratch("bad");
+    let axis = |a: &str| format!("[set.timing]\nduration_s = 0.01\n[[axis]]\n{a}\n");
+    let cases: [(&str, String, &[&str], &[&str]); 6] = [
+        (
+            "unknown_field",
+            axis("field = \"plant.stiffnes_scale\"\nvalues = [1.0]"),
+            &[],
+            &["axis[0] (plant.stiffnes_scale)", "unknown field `stiffnes_scale`"],
+        ),
+        (
+            "empty_axis",
+            axis("field = \"plant.stiffness_scale\"\nvalues = []"),
+            &[],
+            &["axis[0] (plant.stiffness_scale)", "at least one value"],
+        ),
+        (
+            "out_of_range",
+            axis("field = \"plant.stiffness_scale\"\nvalues = [1.0, -0.5]"),
+            &[],
+            &["axis[0] (plant.stiffness_scale)", "value -0.5", "plant.stiffness_scale: -0.5: must be a finite number > 0"],
+        ),
+        (
+            "bad_range",
+            axis("field = \"timing.period_s\"\nrange = { from = 0.0, to = 1e-3, steps = 3, scale = \"log\" }"),
+            &[],
+            &["axis[0] (timing.period_s)", "both ends must be > 0"],
+        ),
+        (
+            "shard",
+            axis("field = \"plant.stiffness_scale\"\nvalues = [1.0]"),
+            &["--shard", "2/2"],
+            &["--shard 2/2", "0 ≤ K < N"],
+        ),
+        (
+            "too_much_work",
+            axis("field = \"plant.stiffness_scale\"\nvalues = [0.9, 1.0, 1.1]"),
+            &["--max-total-ticks", "2000"],
+            // 3 cases of 0.01 s / 1e-5 s = 1000 ticks each.
+            &["3 cases of about 3.000e3 ticks", "--max-total-ticks"],
+        ),
+    ];
+    for (name, body, extra, want) in cases {
+        let f = sweep_file(&dir, name, &body);
+        let out = dir.join(format!("out-{name}"));
+        let mut args = vec!["sweep", "-q", "-o", s(&out)];
+        args.extend(extra);
+        args.push(s(&f));
+        let o = flexarm(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(s(&f)), "{name}: names the file: {err}");
+        for w in want {
+            assert!(err.contains(w), "{name}: wants '{w}' in: {err}");
+        }
+        assert!(!out.exists(), "{name}: wrote {}", out.display());
+    }
+}
+
+/// A case that diverges is a row with status `diverged` and the stop as its message (the
+/// barrier ISMC sampled at 1e-3 s, beyond its SMD's forward-Euler limit of about 2e-5 s); a
+/// case the scenario refuses (a period that does not divide the duration, at a grid point
+/// that is no corner) is a row with status `error` and the scenario's message; the sweep
+/// itself succeeds.
+#[test]
+fn failing_cases_are_rows_with_their_status() {
+    let dir = scratch("fail");
+    let f = sweep_file(
+        &dir,
+        "diverge",
+        r#"
+[set.timing]
+coupling = "sampled"
+duration_s = 1.0
+allow_unstable_step = true
+[set.output]
+record_every_s = 1e-3
+[[axis]]
+field = "timing.period_s"
+values = [1e-5, 1e-3]
+"#,
+    );
+    let out = dir.join("out");
+    ok(&flexarm(&[
+        "sweep",
+        "-q",
+        "--no-plots",
+        "-o",
+        s(&out),
+        s(&f),
+    ]));
+    let csv = std::fs::read_to_string(out.join("diverge/results.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert!(
+        rows[1].starts_with("0,1e-5,analytic,barrier_ismc,ok,,"),
+        "{}",
+        rows[1]
+    );
+    assert!(
+        rows[2].starts_with("1,0.001,analytic,barrier_ismc,diverged,non-finite"),
+        "{}",
+        rows[2]
+    );
+    // Periods 1e-3, 4e-3, 2e-3 × durations 0.012, 0.006, 0.008: every corner and every value on
+    // the base divides, but 0.006 / 4e-3 = 1.5 does not (case 3·1 + 1 = 4).
+    let p = dir.join("refused.toml");
+    std::fs::write(
+        &p,
+        format!(
+            r#"base = "{}"
+[set.plant]
+kind = "analytic"
+[set.timing]
+duration_s = 0.012
+[set.output]
+record_every_s = 4e-3
+[[axis]]
+field = "timing.period_s"
+values = [1e-3, 4e-3, 2e-3]
+[[axis]]
+field = "timing.duration_s"
+values = [0.012, 0.006, 0.008]
+"#,
+            shipped("openloop_sine")
+        ),
+    )
+    .unwrap();
+    ok(&flexarm(&[
+        "sweep",
+        "-q",
+        "--no-plots",
+        "-o",
+        s(&out),
+        s(&p),
+    ]));
+    let csv = std::fs::read_to_string(out.join("refused/results.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows.len(), 1 + 9);
+    for (k, r) in rows[1..].iter().enumerate() {
+        let st = if k == 4 { ",error," } else { ",ok," };
+        assert!(r.contains(st), "case {k}: {r}");
+    }
+    assert!(
+        rows[5].contains("timing.duration_s") && rows[5].contains("whole multiple"),
+        "{}",
+        rows[5]
+    );
+}
+
+fn layout(toml_text: &str) -> Layout {
+    let spec: SweepSpec = toml::from_str(toml_text).unwrap();
+    Layout::new(&spec, "test.toml").unwrap()
+}
+
+/// Sample mean and variance (n − 1) of `v`.
+fn moments(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    (
+        m,
+        v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0),
+    )
+}
+
+/// The draws of 20 000 cases against their distributions. Tolerances are 5 standard errors
+/// of the estimate at n = 20 000 (a correct generator fails one with probability ~6e-7):
+/// mean: 5σ/√n; variance: 5·√((μ4 − σ⁴)/n), μ4 the fourth central moment (uniform on a width
+/// w: σ² = w²/12, μ4 = w⁴/80; normal: μ4 = 3σ⁴). The log-uniform is checked on ln X, uniform on
+/// [ln 0.2, ln 2). The truncated normal keeps every draw in its window.
+#[test]
+fn draws_match_their_distributions() {
+    let l = layout(
+        r#"
+base = "x.toml"
+samples = 20000
+seed = 42
+[[axis]]
+field = "a"
+draw = { dist = "uniform", low = 0.8, high = 1.2 }
+[[axis]]
+field = "b"
+draw = { dist = "normal", mean = 0.35, std = 0.1 }
+[[axis]]
+field = "c"
+draw = { dist = "log_uniform", low = 0.2, high = 2.0 }
+[[axis]]
+field = "d"
+draw = { dist = "normal", mean = 0.0, std = 1.0, min = -0.5, max = 2.0 }
+"#,
+    );
+    let n = l.cases();
+    assert_eq!(n, 20000);
+    let mut cols = vec![Vec::new(); 4];
+    for k in 0..n {
+        for (i, v) in l.values(k).unwrap().iter().enumerate() {
+            cols[i].push(v.as_float().unwrap());
+        }
+    }
+    let nf = n as f64;
+    let check = |name: &str, v: &[f64], mean: f64, var: f64, mu4: f64| {
+        let (m, s2) = moments(v);
+        let tm = 5.0 * (var / nf).sqrt();
+        let tv = 5.0 * ((mu4 - var * var) / nf).sqrt();
+        assert!((m - mean).abs() < tm, "{name}: mean {m} vs {mean} (±{tm})");
+        assert!(
+            (s2 - var).abs() < tv,
+            "{name}: variance {s2} vs {var} (±{tv})"
+        );
+    };
+    let w: f64 = 0.4;
+    check("uniform", &cols[0], 1.0, w * w / 12.0, w.powi(4) / 80.0);
+    assert!(cols[0].iter().all(|&x| (0.8..1.2).contains(&x)));
+    check("normal", &cols[1], 0.35, 0.01, 3e-4);
+    let ln: Vec<f64> = cols[2].iter().map(|x| x.ln()).collect();
+    let wl = 10f64.ln();
+    check(
+        "log_uniform (ln)",
+        &ln,
+        (0.2f64.ln() + 2f64.ln()) / 2.0,
+        wl * wl / 12.0,
+        wl.powi(4) / 80.0,
+    );
+    assert!(cols[3].iter().all(|&x| (-0.5..=2.0).contains(&x)));
+    // Deterministic and per case: case 12345 alone draws what it drew in the loop.
+    assert_eq!(
+        l.values(12345).unwrap()[1].as_float().unwrap(),
+        cols[1][12345]
+    );
+}
+
+/// The grid's case count and order: 2 × 4 × 4 grid points × 2 draws = 64 cases, k = g·2 + s
+/// with g row-major (the last grid axis fastest), checked against nested loops; a log range
+/// gives exact decades; `paired` gives every grid point the same draws, unpaired different.
+#[test]
+fn grid_case_count_and_order() {
+    let text = r#"
+base = "x.toml"
+samples = 2
+[[axis]]
+field = "a"
+values = [1, 2]
+[[axis]]
+field = "b"
+range = { from = 1e-5, to = 1e-2, steps = 4, scale = "log" }
+[[axis]]
+field = "z"
+draw = { dist = "uniform", low = 0.0, high = 1.0 }
+[[axis]]
+field = "c"
+values = ["x", "y", "z", "w"]
+"#;
+    let l = layout(text);
+    assert_eq!((l.grid_points, l.samples, l.cases()), (32, 2, 64));
+    let mut k = 0;
+    for a in 0..2 {
+        for b in 0..4 {
+            for c in 0..4 {
+                for s in 0..2 {
+                    assert_eq!(l.grid_indices(k), vec![a, b, c], "case {k}");
+                    let v = l.values(k).unwrap();
+                    assert_eq!(v[0].as_integer(), Some(a as i64 + 1));
+                    assert_eq!(v[3].as_str(), Some(["x", "y", "z", "w"][c]));
+                    assert_eq!(k % 2, s);
+                    k += 1;
+                }
+            }
+        }
+    }
+    let b: Vec<f64> = (0..4)
+        .map(|i| l.values(i * 8).unwrap()[1].as_float().unwrap())
+        .collect();
+    assert_eq!(b, vec![1e-5, 1e-4, 1e-3, 1e-2]);
+    // Unpaired: grid points 0 and 1 draw differently; paired: the same, sample by sample.
+    assert_ne!(l.values(0).unwrap()[2], l.values(2).unwrap()[2]);
+    let p = layout(&text.replace("samples = 2", "samples = 2\npaired = true"));
+    assert_eq!(p.values(0).unwrap()[2], p.values(2).unwrap()[2]);
+    assert_eq!(p.values(1).unwrap()[2], p.values(63).unwrap()[2]);
+    assert_ne!(p.values(0).unwrap()[2], p.values(1).unwrap()[2]);
+}
