@@ -111,7 +111,15 @@ fn results_csv_is_byte_identical_with_1_and_2_threads() {
 #[test]
 fn shards_run_as_processes_merge_to_the_unsharded_run() {
     let dir = scratch("shards");
-    let f = sweep_file(&dir, "mixed", MIXED);
+    // A relative base, as the shipped sweep files have: the summary of the merge (read back
+    // from sweep.toml) must name it as the unsharded run's does.
+    std::fs::copy(shipped("paper_sine"), dir.join("paper_sine.toml")).unwrap();
+    let f = dir.join("mixed.toml");
+    std::fs::write(
+        &f,
+        format!("name = \"mixed\"\nbase = \"paper_sine.toml\"\n{MIXED}"),
+    )
+    .unwrap();
     let whole = dir.join("whole");
     let shards = dir.join("shards");
     ok(&flexarm(&[
@@ -480,4 +488,50 @@ values = ["x", "y", "z", "w"]
     assert_eq!(p.values(0).unwrap()[2], p.values(2).unwrap()[2]);
     assert_eq!(p.values(1).unwrap()[2], p.values(63).unwrap()[2]);
     assert_ne!(p.values(0).unwrap()[2], p.values(1).unwrap()[2]);
+}
+
+/// Opt-in (`FLEXARM_SLURM_TEST=1`, with `sbatch` on PATH and a running cluster; a one-node
+/// cluster is set up in docs/SWEEPS.md): `scripts/sweep.slurm` as a 3-task job array, merged,
+/// gives the unsharded run's results.csv byte for byte.
+#[test]
+fn slurm_job_array_merges_to_the_unsharded_run() {
+    if std::env::var_os("FLEXARM_SLURM_TEST").is_none() {
+        eprintln!("skipped: set FLEXARM_SLURM_TEST=1 to submit a job array to Slurm");
+        return;
+    }
+    let dir = scratch("slurm");
+    let f = sweep_file(&dir, "mixed", MIXED);
+    let whole = dir.join("whole");
+    ok(&flexarm(&[
+        "sweep",
+        "-q",
+        "--no-plots",
+        "-o",
+        s(&whole),
+        s(&f),
+    ]));
+    let shards = dir.join("shards");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/sweep.slurm");
+    let o = Command::new("sbatch")
+        .args(["--wait", "--array=0-2", "--cpus-per-task=1"])
+        .arg(format!("--chdir={}", dir.display()))
+        .arg(format!(
+            "--export=ALL,FLEXARM={}",
+            env!("CARGO_BIN_EXE_flexarm")
+        ))
+        .args([s(&script), s(&f), s(&shards)])
+        .output()
+        .expect("sbatch on PATH");
+    ok(&o);
+    let merged = dir.join("merged");
+    let parts: Vec<String> = (0..3)
+        .map(|k| s(&shards.join(format!("mixed.shard-{k}-of-3"))).to_string())
+        .collect();
+    let mut args = vec!["sweep", "-q", "--no-plots", "-o", s(&merged), "merge"];
+    args.extend(parts.iter().map(String::as_str));
+    ok(&flexarm(&args));
+    assert_eq!(
+        std::fs::read(whole.join("mixed/results.csv")).unwrap(),
+        std::fs::read(merged.join("mixed/results.csv")).unwrap()
+    );
 }

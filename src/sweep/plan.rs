@@ -701,15 +701,23 @@ pub fn ticks_of(table: &toml::Table) -> u64 {
     }
 }
 
+/// What a checked scenario is, for its error message.
+enum Check {
+    Base,
+    /// Axis i at the value labelled so.
+    Value(usize, String),
+    /// Every axis at one of its ends, described.
+    Corner(String),
+}
+
 /// The scenarios resolved before any case runs: the base, each axis at each of its grid
 /// values (or its draw's two ends) with the other axes at the base's values, and the corners
 /// (every combination of the axes' two ends, up to 8 axes; beyond, all-first and all-last).
-/// Returns them, each with a description for the messages.
+/// Resolved in parallel; the first refusal in that order is the error.
 pub fn check_scenarios(base: &Base, layout: &Layout, source: &str) -> Result<Vec<Scenario>> {
+    use rayon::prelude::*;
     let axes = &layout.axes;
-    let mut out = vec![base
-        .scenario(base.table.clone(), "the base with [set]")
-        .map_err(|e| Error::scenario(source, "base", e.to_string()))?];
+    let mut jobs: Vec<(toml::Table, Check)> = vec![(base.table.clone(), Check::Base)];
     for (i, a) in axes.iter().enumerate() {
         let values: Vec<toml::Value> = match &a.kind {
             AxisKind::Grid { values, .. } => values.clone(),
@@ -719,17 +727,7 @@ pub fn check_scenarios(base: &Base, layout: &Layout, source: &str) -> Result<Vec
             let mut t = base.table.clone();
             set_path(&mut t, &a.path, v.clone())
                 .map_err(|e| Error::scenario(source, &a.name(i), e))?;
-            let label = default_label(&v);
-            let sc = base
-                .scenario(t, &format!("{} = {label}", a.field))
-                .map_err(|e| {
-                    Error::scenario(
-                        source,
-                        &a.name(i),
-                        format!("value {label} refused by the scenario: {e}; fix the value (or the base)"),
-                    )
-                })?;
-            out.push(sc);
+            jobs.push((t, Check::Value(i, default_label(&v))));
         }
     }
     if axes.len() > 1 {
@@ -751,15 +749,29 @@ pub fn check_scenarios(base: &Base, layout: &Layout, source: &str) -> Result<Vec
                 .zip(&vals)
                 .map(|(a, v)| format!("{} = {}", a.field, default_label(v)))
                 .collect();
-            let sc = base.scenario(t, &desc.join(", ")).map_err(|e| {
-                Error::scenario(
-                    source,
-                    "axis",
-                    format!("the corner {} is refused by the scenario: {e}; narrow the axes so that every combination is valid", desc.join(", ")),
-                )
-            })?;
-            out.push(sc);
+            jobs.push((t, Check::Corner(desc.join(", "))));
         }
     }
-    Ok(out)
+    jobs.into_par_iter()
+        .map(|(t, what)| {
+            let desc = match &what {
+                Check::Base => "the base with [set]".to_string(),
+                Check::Value(i, label) => format!("{} = {label}", axes[*i].field),
+                Check::Corner(d) => d.clone(),
+            };
+            base.scenario(t, &desc).map_err(|e| match what {
+                Check::Base => Error::scenario(source, "base", e.to_string()),
+                Check::Value(i, label) => Error::scenario(
+                    source,
+                    &axes[i].name(i),
+                    format!("value {label} refused by the scenario: {e}; fix the value (or the base)"),
+                ),
+                Check::Corner(d) => Error::scenario(
+                    source,
+                    "axis",
+                    format!("the corner {d} is refused by the scenario: {e}; narrow the axes so that every combination is valid"),
+                ),
+            })
+        })
+        .collect()
 }

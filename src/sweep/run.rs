@@ -88,17 +88,23 @@ pub fn parse_shard(s: &str) -> Result<(u64, u64)> {
 /// of `checked`, in order of first appearance (a chain adds per-stage keys, the stiff
 /// integrator its step counts, end stops their contacts).
 pub fn metric_columns(checked: &[Scenario]) -> Result<Vec<String>> {
+    let keys: Vec<Result<Vec<String>>> = checked
+        .par_iter()
+        .map(|sc| {
+            let s = sc.modified(|s| s.timing.duration_s = s.timing.period_s)?;
+            let out = s.run(&mut |_| {})?;
+            Ok(crate::report::metrics_entries(&s, s.plant_name(), &out)
+                .into_iter()
+                .map(|(k, _)| k)
+                .collect())
+        })
+        .collect();
     let mut cols: Vec<String> = Vec::new();
     let mut last_err = None;
-    for sc in checked {
-        let short = sc.modified(|s| s.timing.duration_s = s.timing.period_s);
-        let run = short.and_then(|s| {
-            let out = s.run(&mut |_| {})?;
-            Ok(crate::report::metrics_entries(&s, s.plant_name(), &out))
-        });
-        match run {
-            Ok(entries) => {
-                for (k, _) in entries {
+    for k in keys {
+        match k {
+            Ok(keys) => {
+                for k in keys {
                     if !IDENTITY_KEYS.contains(&k.as_str()) && !cols.contains(&k) {
                         cols.push(k);
                     }

@@ -1,0 +1,24 @@
+#!/bin/bash
+# A flexarm sweep as a Slurm job array: array task K of N runs shard K/N (the cases k with
+# k mod N = K) into OUT/<name>.shard-K-of-N/. After the array, merge the shards:
+#
+#   jid=$(sbatch --parsable --array=0-15 scripts/sweep.slurm scenarios/sweeps/monte_carlo.toml results/shards)
+#   sbatch --dependency=afterok:$jid --wrap "flexarm sweep -o results merge results/shards/monte_carlo.shard-*"
+#
+# The array must be 0-based and contiguous (--array=0-(N-1)); N is taken from it. Each task
+# uses the CPUs Slurm gives it (--cpus-per-task, default below). FLEXARM names the binary
+# (default: flexarm on PATH, e.g. after `cargo install --path .`).
+#SBATCH --job-name=flexarm-sweep
+#SBATCH --cpus-per-task=2
+#SBATCH --output=slurm-%A_%a.out
+set -euo pipefail
+sweep=${1:?usage: sbatch --array=0-(N-1) scripts/sweep.slurm SWEEP_FILE [OUT]}
+out=${2:-results/shards}
+: "${SLURM_ARRAY_TASK_ID:?run this as a job array: sbatch --array=0-(N-1) ...}"
+if [ "${SLURM_ARRAY_TASK_MIN:-0}" != 0 ]; then
+    echo "scripts/sweep.slurm: the array must start at 0 (--array=0-(N-1))" >&2
+    exit 2
+fi
+n=$((SLURM_ARRAY_TASK_MAX + 1))
+exec "${FLEXARM:-flexarm}" sweep -q -j "${SLURM_CPUS_PER_TASK:-1}" -o "$out" \
+    --shard "$SLURM_ARRAY_TASK_ID/$n" "$sweep"
