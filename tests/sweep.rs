@@ -535,3 +535,28 @@ fn slurm_job_array_merges_to_the_unsharded_run() {
         std::fs::read(merged.join("mixed/results.csv")).unwrap()
     );
 }
+
+/// Every shipped sweep file passes the checks that run before any case (every axis value and
+/// corner resolved on its base), with the case count its comment states: 5 × 4, 10 × 3 and
+/// 3 controllers × 64 draws.
+#[test]
+fn shipped_sweep_files_pass_their_checks() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sweeps");
+    let mut seen = Vec::new();
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let sw = flexarm::sweep::Sweep::from_file(&p).unwrap_or_else(|e| panic!("{e}"));
+            seen.push((sw.spec.name.clone(), sw.cases()));
+        }
+    }
+    seen.sort();
+    assert_eq!(
+        seen,
+        vec![
+            ("monte_carlo".to_string(), 192),
+            ("period_controller".to_string(), 30),
+            ("stiffness_disturbance".to_string(), 20),
+        ]
+    );
+}

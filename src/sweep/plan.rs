@@ -775,3 +775,58 @@ pub fn check_scenarios(base: &Base, layout: &Layout, source: &str) -> Result<Vec
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(t: &str) -> toml::Table {
+        toml::from_str(t).unwrap()
+    }
+
+    /// Paths set values in nested tables (creating missing ones) and array entries; a path
+    /// through a scalar or past an array's end is refused with the path in the message.
+    #[test]
+    fn set_path_in_tables_and_arrays() {
+        let mut t = table("[plant]\ninitial_state_deg = [1.0, 2.0]\n[[reference]]\nx = 1\n");
+        let p = |f: &str| parse_path(f).unwrap();
+        set_path(&mut t, &p("plant.disturbance.amplitude"), 0.5.into()).unwrap();
+        set_path(&mut t, &p("plant.initial_state_deg[1]"), 3.0.into()).unwrap();
+        set_path(&mut t, &p("reference[0].x"), 2.into()).unwrap();
+        let want = table(
+            "[plant]\ninitial_state_deg = [1.0, 3.0]\n[plant.disturbance]\namplitude = 0.5\n[[reference]]\nx = 2\n",
+        );
+        assert_eq!(t, want);
+        let e = set_path(&mut t, &p("plant.initial_state_deg[2]"), 0.into()).unwrap_err();
+        assert!(
+            e.contains("plant.initial_state_deg[2]") && e.contains("2 entries"),
+            "{e}"
+        );
+        let e = set_path(&mut t, &p("reference.x"), 0.into()).unwrap_err();
+        assert!(e.contains("reference.x") && e.contains("array"), "{e}");
+        assert!(parse_path("a..b").is_err() && parse_path("a[x]").is_err());
+    }
+
+    /// A linear range has equal steps with both ends exact; values of a table are labelled by
+    /// their scalar fields.
+    #[test]
+    fn ranges_and_labels() {
+        let r = RangeSpec {
+            from: 0.8,
+            to: 1.2,
+            steps: 5,
+            scale: Scale::Linear,
+        };
+        let v: Vec<f64> = range_values(&r)
+            .unwrap()
+            .iter()
+            .map(|v| v.as_float().unwrap())
+            .collect();
+        assert_eq!(v, vec![0.8, 0.9, 1.0, 1.1, 1.2]);
+        let t: toml::Value = toml::Value::Table(table(
+            "kind = \"classical_ismc\"\nswitching = \"boundary_layer\"\n",
+        ));
+        assert_eq!(default_label(&t), "classical_ismc-boundary_layer");
+        assert_eq!(default_label(&toml::Value::Float(1e-5)), "1e-5");
+    }
+}

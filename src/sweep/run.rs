@@ -665,3 +665,28 @@ pub fn merge(dirs: &[PathBuf], out: &Path, plots: bool) -> Result<SweepOutcome> 
         })
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Fields with commas and quotes are quoted and read back as written; plain ones are not
+    /// quoted (RFC 4180).
+    #[test]
+    fn csv_fields_round_trip() {
+        let fields = ["12", "", "a,b", "say \"hi\", twice", "plain"];
+        let line: Vec<String> = fields.iter().map(|f| csv_field(f)).collect();
+        let line = line.join(",");
+        assert_eq!(line, "12,,\"a,b\",\"say \"\"hi\"\", twice\",plain");
+        assert_eq!(parse_csv_line(&line), fields);
+    }
+
+    /// `--shard K/N` parses; anything else is a usage error (exit 2).
+    #[test]
+    fn shard_argument() {
+        assert_eq!(parse_shard("3/8").unwrap(), (3, 8));
+        for bad in ["3", "a/2", "1/", "-1/2"] {
+            assert_eq!(parse_shard(bad).unwrap_err().exit_code(), 2, "{bad}");
+        }
+    }
+}

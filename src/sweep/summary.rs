@@ -402,3 +402,19 @@ fn draws_section(s: &mut String, layout: &Layout, r: &Results, metrics: &[usize]
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The nearest-rank percentile by hand: of 1..=20 the 95th is the 19th value (⌈0.95·20⌉ =
+    /// 19), the median the 10th; of one value, that value.
+    #[test]
+    fn nearest_rank_percentile() {
+        let mut v: Vec<f64> = (1..=20).rev().map(f64::from).collect();
+        assert_eq!(percentile(&mut v, 0.95), 19.0);
+        assert_eq!(percentile(&mut v, 0.5), 10.0);
+        assert_eq!(percentile(&mut [7.0], 0.95), 7.0);
+        assert!(percentile(&mut [], 0.95).is_nan());
+    }
+}
