@@ -45,6 +45,25 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
+/// `flexarm sweep -q --no-plots -o OUT FILE`, which must succeed.
+fn sweep_ok(out: &Path, file: &Path) {
+    ok(&flexarm(&[
+        "sweep",
+        "-q",
+        "--no-plots",
+        "-o",
+        s(out),
+        s(file),
+    ]));
+}
+
+/// `flexarm sweep -q -o OUT merge DIR...`.
+fn merge(out: &Path, dirs: &[&str]) -> Output {
+    let mut args = vec!["sweep", "-q", "-o", s(out), "merge"];
+    args.extend(dirs);
+    flexarm(&args)
+}
+
 fn ok(o: &Output) {
     assert!(
         o.status.success(),
@@ -122,14 +141,7 @@ fn shards_run_as_processes_merge_to_the_unsharded_run() {
     .unwrap();
     let whole = dir.join("whole");
     let shards = dir.join("shards");
-    ok(&flexarm(&[
-        "sweep",
-        "-q",
-        "--no-plots",
-        "-o",
-        s(&whole),
-        s(&f),
-    ]));
+    sweep_ok(&whole, &f);
     let children: Vec<_> = (0..3)
         .map(|k| {
             Command::new(env!("CARGO_BIN_EXE_flexarm"))
@@ -145,9 +157,8 @@ fn shards_run_as_processes_merge_to_the_unsharded_run() {
         .map(|k| s(&shards.join(format!("mixed.shard-{k}-of-3"))).to_string())
         .collect();
     let merged = dir.join("merged");
-    let mut args = vec!["sweep", "-q", "--no-plots", "-o", s(&merged), "merge"];
-    args.extend(parts.iter().map(String::as_str));
-    ok(&flexarm(&args));
+    let all: Vec<&str> = parts.iter().map(String::as_str).collect();
+    ok(&merge(&merged, &all));
     for file in ["results.csv", "summary.md"] {
         assert_eq!(
             std::fs::read(whole.join("mixed").join(file)).unwrap(),
@@ -156,28 +167,11 @@ fn shards_run_as_processes_merge_to_the_unsharded_run() {
         );
     }
     // Two of three shards.
-    let o = flexarm(&[
-        "sweep",
-        "-q",
-        "-o",
-        s(&merged),
-        "merge",
-        &parts[0],
-        &parts[1],
-    ]);
+    let o = merge(&merged, &[&parts[0], &parts[1]]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("missing shard(s) 2/3"));
     // A shard twice.
-    let o = flexarm(&[
-        "sweep",
-        "-q",
-        "-o",
-        s(&merged),
-        "merge",
-        &parts[0],
-        &parts[0],
-        &parts[1],
-    ]);
+    let o = merge(&merged, &[&parts[0], &parts[0], &parts[1]]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("given twice"));
     // A shard of another sweep (another seed).
@@ -193,16 +187,7 @@ fn shards_run_as_processes_merge_to_the_unsharded_run() {
         s(&g),
     ]));
     let o2 = other.join("mixed.shard-2-of-3");
-    let o = flexarm(&[
-        "sweep",
-        "-q",
-        "-o",
-        s(&merged),
-        "merge",
-        &parts[0],
-        &parts[1],
-        s(&o2),
-    ]);
+    let o = merge(&merged, &[&parts[0], &parts[1], s(&o2)]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("different sweeps"));
 }
@@ -293,14 +278,7 @@ values = [1e-5, 1e-3]
 "#,
     );
     let out = dir.join("out");
-    ok(&flexarm(&[
-        "sweep",
-        "-q",
-        "--no-plots",
-        "-o",
-        s(&out),
-        s(&f),
-    ]));
+    sweep_ok(&out, &f);
     let csv = std::fs::read_to_string(out.join("diverge/results.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().collect();
     assert!(
@@ -337,14 +315,7 @@ values = [0.012, 0.006, 0.008]
         ),
     )
     .unwrap();
-    ok(&flexarm(&[
-        "sweep",
-        "-q",
-        "--no-plots",
-        "-o",
-        s(&out),
-        s(&p),
-    ]));
+    sweep_ok(&out, &p);
     let csv = std::fs::read_to_string(out.join("refused/results.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().collect();
     assert_eq!(rows.len(), 1 + 9);
@@ -502,14 +473,7 @@ fn slurm_job_array_merges_to_the_unsharded_run() {
     let dir = scratch("slurm");
     let f = sweep_file(&dir, "mixed", MIXED);
     let whole = dir.join("whole");
-    ok(&flexarm(&[
-        "sweep",
-        "-q",
-        "--no-plots",
-        "-o",
-        s(&whole),
-        s(&f),
-    ]));
+    sweep_ok(&whole, &f);
     let shards = dir.join("shards");
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/sweep.slurm");
     let o = Command::new("sbatch")

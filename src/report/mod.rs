@@ -208,20 +208,7 @@ pub fn write_run(
     out: &RunOutput,
     plots: bool,
 ) -> Result<Vec<PathBuf>> {
-    let name = dir
-        .file_name()
-        .ok_or_else(|| Error::Usage(format!("{}: not a folder path", dir.display())))?;
-    let parent = dir
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let tmp = parent.join(format!(
-        ".{}.tmp{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&tmp);
-    let written = (|| -> Result<Vec<String>> {
+    let names = in_temp_dir(dir, |tmp| {
         let mut names = Vec::new();
         let mut put = |file: &str, text: String| -> Result<()> {
             write_atomic(&tmp.join(file), text.as_bytes())?;
@@ -243,9 +230,9 @@ pub fn write_run(
         if plots && !out.trajectory.is_empty() {
             let title = format!("{} ({plant})", scenario.spec.name);
             let files = if out.trajectory.stages.len() == 1 {
-                write_run_plots(&tmp, &title, out)?
+                write_run_plots(tmp, &title, out)?
             } else {
-                write_chain_plots(&tmp, &title, out)?
+                write_chain_plots(tmp, &title, out)?
             };
             for f in files {
                 names.push(
@@ -257,9 +244,30 @@ pub fn write_run(
             }
         }
         Ok(names)
-    })();
-    let names = match written {
-        Ok(n) => n,
+    })?;
+    Ok(names.into_iter().map(|n| dir.join(n)).collect())
+}
+
+/// Runs `write` on a fresh temporary sibling folder of `dir`, then replaces `dir` by it (so
+/// `dir` never mixes the files of two writes, and an interrupted one leaves the previous
+/// folder intact); removes the temporary folder if `write` fails.
+pub fn in_temp_dir<T>(dir: &Path, write: impl FnOnce(&Path) -> Result<T>) -> Result<T> {
+    let name = dir
+        .file_name()
+        .ok_or_else(|| Error::Usage(format!("{}: not a folder path", dir.display())))?;
+    let parent = dir
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let tmp = parent.join(format!(
+        ".{}.tmp{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir_all(&tmp).map_err(|e| Error::io(&tmp, e))?;
+    let value = match write(&tmp) {
+        Ok(v) => v,
         Err(e) => {
             let _ = std::fs::remove_dir_all(&tmp);
             return Err(e);
@@ -269,7 +277,7 @@ pub fn write_run(
         std::fs::remove_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     }
     std::fs::rename(&tmp, dir).map_err(|e| Error::io(dir, e))?;
-    Ok(names.into_iter().map(|n| dir.join(n)).collect())
+    Ok(value)
 }
 
 fn ser<'a>(label: &str, x: &'a [f64], y: &'a [f64]) -> Series<'a> {

@@ -48,7 +48,8 @@ impl<'a> Panel<'a> {
     }
 }
 
-const FONT: &str = "sans-serif";
+/// The font family every plot draws with (registered by [`register_font`]).
+pub const FONT: &str = "sans-serif";
 static FONT_INIT: Once = Once::new();
 
 /// Registers the shipped font as plotters' "sans-serif" (idempotent). Called before drawing;
@@ -66,7 +67,7 @@ pub fn register_font() {
 }
 
 /// Colours of successive series (colour-blind-safe Okabe–Ito order).
-const COLORS: [RGBColor; 8] = [
+pub const COLORS: [RGBColor; 8] = [
     RGBColor(0, 114, 178),
     RGBColor(213, 94, 0),
     RGBColor(0, 158, 115),
@@ -138,23 +139,25 @@ fn data_range(panel: &Panel) -> ((f64, f64), (f64, f64)) {
     if !(y0.is_finite() && y1.is_finite()) {
         (y0, y1) = (0.0, 1.0);
     }
-    if panel.log_log {
-        (y0, y1) = (y0 / 1.5, y1 * 1.5);
-        if x1 <= x0 {
-            x1 = x0 * 10.0;
-        }
-    } else {
-        let pad = if y1 > y0 {
-            0.05 * (y1 - y0)
-        } else {
-            y0.abs().max(1e-12) * 0.1
-        };
-        (y0, y1) = (y0 - pad, y1 + pad);
-        if x1 <= x0 {
-            x1 = x0 + 1.0;
-        }
+    (y0, y1) = padded(y0, y1, panel.log_log);
+    if x1 <= x0 {
+        x1 = if panel.log_log { x0 * 10.0 } else { x0 + 1.0 };
     }
     ((x0, x1), (y0, y1))
+}
+
+/// A y range with a margin: ×/÷ 1.5 on a log axis, else 5 % of the span on each side (10 % of
+/// the value for a flat range).
+pub fn padded(y0: f64, y1: f64, log: bool) -> (f64, f64) {
+    if log {
+        return (y0 / 1.5, y1 * 1.5);
+    }
+    let pad = if y1 > y0 {
+        0.05 * (y1 - y0)
+    } else {
+        y0.abs().max(1e-12) * 0.1
+    };
+    (y0 - pad, y1 + pad)
 }
 
 /// A log axis' tick label: a power of ten as `1e-5` (plain from 0.01 to 1000), anything else

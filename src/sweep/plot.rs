@@ -13,18 +13,7 @@ use super::summary::{groups, Results};
 use crate::error::{Error, Result};
 use crate::text::fmt_num;
 
-const FONT: &str = "sans-serif";
-
-/// Colours of successive series (Okabe–Ito, as the run plots).
-const COLORS: [RGBColor; 7] = [
-    RGBColor(0, 114, 178),
-    RGBColor(213, 94, 0),
-    RGBColor(0, 158, 115),
-    RGBColor(204, 121, 167),
-    RGBColor(230, 159, 0),
-    RGBColor(86, 180, 233),
-    RGBColor(0, 0, 0),
-];
+use crate::report::plot::{COLORS, FONT};
 
 /// Histograms bins.
 const BINS: usize = 30;
@@ -105,6 +94,13 @@ fn viridis(t: f64) -> RGBColor {
     let (a, b) = (STOPS[i], STOPS[i + 1]);
     let m = |x: f64, y: f64| (x + (y - x) * f).round() as u8;
     RGBColor(m(a.0, b.0), m(a.1, b.1), m(a.2, b.2))
+}
+
+/// (min, max) of `v`; (∞, −∞) when empty.
+fn extent(v: impl Iterator<Item = f64>) -> (f64, f64) {
+    v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    })
 }
 
 /// Log scale when every value is > 0 and they span more than two decades.
@@ -336,16 +332,8 @@ fn lines(
         .collect();
     let log_x = *log_range || wants_log(xs.iter().copied());
     let log_y = wants_log(all_y.iter().copied());
-    let (mut x0, mut x1) = xs
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
-            (a.min(x), b.max(x))
-        });
-    let (mut y0, mut y1) = all_y
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &y| {
-            (a.min(y), b.max(y))
-        });
+    let (mut x0, mut x1) = extent(xs.iter().copied());
+    let (mut y0, mut y1) = extent(all_y.iter().copied());
     if !(y0.is_finite() && y1.is_finite()) {
         (y0, y1) = (0.0, 1.0);
     }
@@ -353,16 +341,7 @@ fn lines(
         x1 = x0 + 1.0;
         x0 -= 1.0;
     }
-    if log_y {
-        (y0, y1) = (y0 / 1.5, y1 * 1.5);
-    } else {
-        let pad = if y1 > y0 {
-            0.05 * (y1 - y0)
-        } else {
-            y0.abs().max(1e-12) * 0.1
-        };
-        (y0, y1) = (y0 - pad, y1 + pad);
-    }
+    (y0, y1) = crate::report::plot::padded(y0, y1, log_y);
     let metric = &r.metric_names[m];
     let root = BitMapBackend::new(path, (1000, 560)).into_drawing_area();
     root.fill(&WHITE)?;
@@ -463,12 +442,7 @@ fn histogram(path: &Path, spec: &SweepSpec, layout: &Layout, r: &Results, m: usi
             data[g].push(v);
         }
     }
-    let (mut lo, mut hi) = data
-        .iter()
-        .flatten()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-            (a.min(v), b.max(v))
-        });
+    let (mut lo, mut hi) = extent(data.iter().flatten().copied());
     if !(lo.is_finite() && hi.is_finite()) {
         (lo, hi) = (0.0, 1.0);
     }

@@ -11,6 +11,7 @@ use rayon::prelude::*;
 
 use super::Sweep;
 use crate::error::{Error, Result};
+use crate::report::in_temp_dir;
 use crate::scenario::Scenario;
 use crate::sim::RunOutput;
 
@@ -414,39 +415,6 @@ fn row_is_ok(row: &str, n_axes: usize) -> bool {
 
 fn write(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::write(path, bytes).map_err(|e| Error::io(path, e))
-}
-
-/// Runs `f` on a fresh temporary sibling of `dir`, then replaces `dir` by it; removes the
-/// temporary folder if `f` fails.
-fn in_temp_dir<T>(dir: &Path, f: impl FnOnce(&Path) -> Result<T>) -> Result<T> {
-    let name = dir
-        .file_name()
-        .ok_or_else(|| Error::Usage(format!("{}: not a folder path", dir.display())))?;
-    let parent = dir
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
-    let tmp = parent.join(format!(
-        ".{}.tmp{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&tmp);
-    std::fs::create_dir_all(&tmp).map_err(|e| Error::io(&tmp, e))?;
-    match f(&tmp) {
-        Ok(v) => {
-            if dir.exists() {
-                std::fs::remove_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-            }
-            std::fs::rename(&tmp, dir).map_err(|e| Error::io(dir, e))?;
-            Ok(v)
-        }
-        Err(e) => {
-            let _ = std::fs::remove_dir_all(&tmp);
-            Err(e)
-        }
-    }
 }
 
 /// One shard folder as `merge` reads it.
