@@ -201,16 +201,18 @@ impl Sweep {
     }
 }
 
-/// FNV-1a, 64 bit (Fowler, Noll, Vo): the identity of a sweep's resolved files, stored in each
-/// shard's folder and compared by `merge`. Not a cryptographic hash: it catches shards of
-/// different sweeps, not forgeries.
-pub fn fnv1a64(parts: &[&[u8]]) -> u64 {
+/// The identity of a sweep: FNV-1a, 64 bit (Fowler, Noll, Vo), over its `sweep.toml` without
+/// comment lines (the header names the file as the command line spelled it) and its
+/// `base.toml`, as 16 hex digits. Stored in each shard's folder and compared by `merge`. Not a
+/// cryptographic hash: it catches shards of different sweeps, not forgeries.
+pub fn identity(sweep_toml: &str, base_toml: &str) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for p in parts {
-        for &b in *p {
+    let body = sweep_toml.lines().filter(|l| !l.starts_with('#'));
+    for line in body.chain(["\u{0}"]).chain(base_toml.lines()) {
+        for &b in line.as_bytes().iter().chain(b"\n") {
             h ^= b as u64;
             h = h.wrapping_mul(0x0000_0100_0000_01b3);
         }
     }
-    h
+    format!("{h:016x}")
 }

@@ -171,7 +171,11 @@ fn heatmap(
         .copied()
         .map(f)
         .fold(f64::NEG_INFINITY, f64::max);
-    let span = if hi > lo { hi - lo } else { 1.0 };
+    let (lo, span) = match (lo.is_finite(), hi > lo) {
+        (false, _) => (0.0, 1.0),
+        (true, true) => (lo, hi - lo),
+        (true, false) => (lo - 0.5, 1.0),
+    };
     let metric = &r.metric_names[m];
     let w = (160 + 90 * nx as u32).clamp(700, 1600);
     let h = (140 + 50 * ny as u32).clamp(400, 1200);

@@ -379,7 +379,7 @@ pub fn run(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<SweepOutcom
         if let Some((k, n)) = opts.shard {
             let manifest = serde_json::json!({
                 "sweep": sweep.spec.name,
-                "hash": format!("{:016x}", super::fnv1a64(&[resolved.as_bytes(), base.as_bytes()])),
+                "hash": super::identity(&resolved, &base),
                 "shard": k,
                 "shards": n,
                 "cases": sweep.cases(),
@@ -458,10 +458,7 @@ fn read_shard(dir: &Path) -> Result<Shard> {
         sweep_toml: read("sweep.toml")?,
         base_toml: read("base.toml")?,
     };
-    let h = format!(
-        "{:016x}",
-        super::fnv1a64(&[shard.sweep_toml.as_bytes(), shard.base_toml.as_bytes()])
-    );
+    let h = super::identity(&shard.sweep_toml, &shard.base_toml);
     if h != shard.hash {
         return Err(Error::Usage(format!(
             "{}: sweep.toml or base.toml changed after the shard ran (hash {h}, shard.json says {}); re-run the shard",
@@ -488,10 +485,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, plots: bool) -> Result<SweepOutcome> 
         .collect::<Result<Vec<_>>>()?;
     let first = &shards[0];
     for s in &shards[1..] {
-        if s.hash != first.hash
-            || s.sweep_toml != first.sweep_toml
-            || s.base_toml != first.base_toml
-        {
+        if s.hash != first.hash {
             return Err(Error::Usage(format!(
                 "{} and {}: shards of different sweeps (hash {} vs {}): merge only the shards of one run",
                 first.dir.display(),

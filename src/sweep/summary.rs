@@ -300,7 +300,9 @@ pub fn summary_md(spec: &SweepSpec, layout: &Layout, r: &Results) -> String {
         }
     }
     let metrics = varying(r);
-    if has_draw {
+    if !(0..r.case.len()).any(|i| r.completed(i)) {
+        s.push_str("\nNo case completed: no metric statistics.\n");
+    } else if has_draw {
         draws_section(&mut s, layout, r, &metrics);
     } else {
         grid_section(&mut s, layout, r, &metrics);
