@@ -254,7 +254,8 @@ fn bad_sweeps_exit_2_naming_the_field_before_writing_anything() {
     }
 }
 
-/// A case that diverges is a row with status `diverged` and the stop as its message (the
+/// A case that diverges is a row with status `diverged` and the stop as its message, and with
+/// `--keep-trajectories` a run folder like every case (the
 /// barrier ISMC sampled at 1e-3 s, beyond its SMD's forward-Euler limit of about 2e-5 s); a
 /// case the scenario refuses (a period that does not divide the duration, at a grid point
 /// that is no corner) is a row with status `error` and the scenario's message; the sweep
@@ -278,7 +279,24 @@ values = [1e-5, 1e-3]
 "#,
     );
     let out = dir.join("out");
-    sweep_ok(&out, &f);
+    let o = flexarm(&[
+        "sweep",
+        "-q",
+        "--no-plots",
+        "--keep-trajectories",
+        "-o",
+        s(&out),
+        s(&f),
+    ]);
+    ok(&o);
+    // --keep-trajectories: every case's run folder, the diverged one included (its trajectory
+    // up to the stop).
+    for case in ["case_0", "case_1"] {
+        for file in ["scenario.toml", "trajectory.csv", "metrics.json"] {
+            let p = out.join("diverge/runs").join(case).join(file);
+            assert!(p.exists(), "{}", p.display());
+        }
+    }
     let csv = std::fs::read_to_string(out.join("diverge/results.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().collect();
     assert!(

@@ -45,8 +45,8 @@ pub struct Sweep {
     /// The metric columns of `results.csv`: the keys of `metrics.json` of every checked
     /// scenario (base, axis values, corners), in order of first appearance.
     pub metric_columns: Vec<String>,
-    /// Ticks of every case when no axis changes the timing (else per case, [`plan::ticks_of`]).
-    uniform_ticks: Option<u64>,
+    /// How the ticks of a case are known.
+    ticks: Ticks,
 }
 
 impl Sweep {
@@ -102,17 +102,30 @@ impl Sweep {
                 ));
             }
         }
-        let timing_axis = layout.axes.iter().any(
-            |a| matches!(a.path.first(), Some(plan::Seg::Key(k)) if k == "timing" || k == "plant"),
-        );
-        let uniform_ticks = (!timing_axis).then(|| checked[0].sim.ticks);
+        // Axes that can change a case's tick count: timing.*, and the plant's kind (a stiff
+        // scenario on rapier runs at another period).
+        let timing = |a: &Axis| {
+            let key = |i: usize| match a.path.get(i) {
+                Some(plan::Seg::Key(k)) => Some(k.as_str()),
+                _ => None,
+            };
+            key(0) == Some("timing")
+                || (key(0) == Some("plant") && matches!(key(1), None | Some("kind")))
+        };
+        let ticks = if !layout.axes.iter().any(timing) {
+            Ticks::Uniform(checked[0].sim.ticks)
+        } else if layout.axes.iter().all(|a| a.is_grid() || !timing(a)) {
+            Ticks::PerGridPoint
+        } else {
+            Ticks::PerCase
+        };
         Ok(Sweep {
             spec,
             source: source.to_string(),
             layout,
             base,
             metric_columns,
-            uniform_ticks,
+            ticks,
         })
     }
 
@@ -121,9 +134,10 @@ impl Sweep {
         self.layout.cases()
     }
 
-    /// The ticks of case `k` (as its scenario will count them, or the estimate from its TOML).
+    /// The ticks of case `k` (as its scenario will count them, or the estimate from its TOML,
+    /// [`plan::ticks_of`]).
     pub fn ticks(&self, k: u64) -> u64 {
-        if let Some(t) = self.uniform_ticks {
+        if let Ticks::Uniform(t) = self.ticks {
             return t;
         }
         match self.layout.values(k) {
@@ -132,6 +146,27 @@ impl Sweep {
                 .with(&self.layout.axes, &v)
                 .map_or(0, |t| plan::ticks_of(&t)),
             Err(_) => 0,
+        }
+    }
+
+    /// The ticks of the cases k with k mod n = r, summed: one estimate per grid point when no
+    /// random axis changes the timing (so a sweep of many draws is bounded at once).
+    pub fn total_ticks(&self, r: u64, n: u64) -> u64 {
+        let s = self.layout.samples;
+        // How many of the cases g·s … g·s + s − 1 are ≡ r (mod n).
+        let count = |g: u64| {
+            let below = |x: u64| (x + n - 1 - r % n) / n; // #{0 ≤ i < x : i ≡ r}
+            below((g + 1) * s) - below(g * s)
+        };
+        match self.ticks {
+            Ticks::Uniform(t) => t * (0..self.layout.grid_points).map(count).sum::<u64>(),
+            Ticks::PerGridPoint => (0..self.layout.grid_points)
+                .map(|g| self.ticks(g * s) * count(g))
+                .sum(),
+            Ticks::PerCase => (r..self.cases())
+                .step_by(n as usize)
+                .map(|k| self.ticks(k))
+                .sum(),
         }
     }
 
@@ -201,6 +236,17 @@ impl Sweep {
     }
 }
 
+/// How a sweep knows its cases' ticks.
+#[derive(Clone, Copy, Debug)]
+enum Ticks {
+    /// No axis changes the timing: every case has these.
+    Uniform(u64),
+    /// Only grid axes do: the same for every draw of a grid point.
+    PerGridPoint,
+    /// A random axis does.
+    PerCase,
+}
+
 /// The identity of a sweep: FNV-1a, 64 bit (Fowler, Noll, Vo), over its `sweep.toml` without
 /// comment lines (the header names the file as the command line spelled it) and its
 /// `base.toml`, as 16 hex digits. Stored in each shard's folder and compared by `merge`. Not a
@@ -215,4 +261,30 @@ pub fn identity(sweep_toml: &str, base_toml: &str) -> String {
         }
     }
     format!("{h:016x}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The total ticks of a shard, counted per grid point, equal the sum over its cases one by
+    /// one: a grid of two durations (timing axis) × 5 draws, split into 3 shards.
+    #[test]
+    fn shard_ticks_per_grid_point_equal_the_sum_over_cases() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let text = format!(
+            "base = \"{}\"\nsamples = 5\n[[axis]]\nfield = \"timing.duration_s\"\nvalues = [0.01, 0.02]\n[[axis]]\nfield = \"plant.disturbance.amplitude\"\ndraw = {{ dist = \"uniform\", low = 0.0, high = 1.0 }}\n",
+            root.join("scenarios/paper_sine.toml").display()
+        );
+        let sw = Sweep::from_str(&text, "t.toml", root, "t").unwrap();
+        assert!(matches!(sw.ticks, Ticks::PerGridPoint));
+        for n in 1..=3 {
+            for r in 0..n {
+                let direct: u64 = (r..10).step_by(n as usize).map(|k| sw.ticks(k)).sum();
+                assert_eq!(sw.total_ticks(r, n), direct, "shard {r}/{n}");
+            }
+        }
+        // 5 cases of 1000 ticks and 5 of 2000 (0.01 s and 0.02 s at 1e-5 s).
+        assert_eq!(sw.total_ticks(0, 1), 15_000);
+    }
 }

@@ -12,8 +12,9 @@ use super::spec::{AxisSpec, DrawSpec, RangeSpec, Scale, SweepSpec};
 use crate::error::{Error, Result};
 use crate::scenario::{toml_error, Scenario, ScenarioSpec, TimingSpec};
 
-/// The most grid points × samples a sweep may have (the case index and the CSV stay small).
-pub const MAX_CASES: u64 = 1 << 40;
+/// The most grid points × samples a sweep may have: 1e9 cases cost about 0.3 ms each before
+/// any tick (the case built, resolved and written), 3.5 days of one core.
+pub const MAX_CASES: u64 = 1_000_000_000;
 
 /// One step of a field path: a table key or an array index.
 #[derive(Clone, Debug, PartialEq, Eq)]

@@ -293,12 +293,12 @@ pub fn check(sweep: &Sweep, opts: &SweepOptions) -> Result<(u64, u64)> {
         )));
     }
     let mine = cases / n + u64::from(k < cases % n);
-    let ticks: u64 = (k..cases).step_by(n as usize).map(|i| sweep.ticks(i)).sum();
+    let ticks = sweep.total_ticks(k, n);
     if ticks as f64 > t {
-        let all: u64 = if n == 1 {
+        let all = if n == 1 {
             ticks
         } else {
-            (0..cases).map(|i| sweep.ticks(i)).sum()
+            sweep.total_ticks(0, 1)
         };
         return Err(Error::Usage(format!(
             "{}: {mine} cases of about {:.3e} ticks in all ({:.3e} for the whole sweep of {cases} cases) is above --max-total-ticks = {t:.3e} (default {:.0e}): shorten timing.duration_s, coarsen the axes, split it with --shard K/N, or raise --max-total-ticks",
