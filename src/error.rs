@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 /// Every failure flexarm reports. Input errors (`Scenario`, `Urdf`, `Usage`) map to exit
-/// code 2; run-time failures (`NonFinite`, `BarrierEscape`, `Failed`, `Io`) to exit code 1.
+/// code 2; run-time failures (`NonFinite`, `Diverged`, `BarrierEscape`, `Failed`, `Io`) to exit code 1.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A scenario file is malformed or holds a value outside its allowed range.
@@ -27,6 +27,10 @@ pub enum Error {
     /// The simulated state (or a control output) stopped being finite.
     #[error("non-finite {what} at t = {t:.6} s")]
     NonFinite { t: f64, what: String },
+    /// The simulated state left every physical range while still finite (|x_i| beyond
+    /// `limit`, rad or rad/s): the closed loop diverged.
+    #[error("diverged: |{what}| exceeded {limit:e} at t = {t:.6} s")]
+    Diverged { t: f64, what: String, limit: f64 },
     /// A barrier sliding variable left its band and the policy is `stop`.
     #[error(
         "barrier escape: |{which}| reached {ratio:.4} of its band at t = {t:.6} s (policy: stop)"
@@ -49,6 +53,7 @@ impl Error {
             Error::Scenario { .. } | Error::Urdf { .. } | Error::Usage(_) => 2,
             Error::Io { .. }
             | Error::NonFinite { .. }
+            | Error::Diverged { .. }
             | Error::BarrierEscape { .. }
             | Error::Failed(_) => 1,
         }

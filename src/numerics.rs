@@ -12,6 +12,7 @@
 //! evaluated elementwise as `x + (((k1 + k2·2) + k3·2) + k4)·(h/6)`. Global error O(h⁴).
 
 pub mod radau;
+pub mod rng;
 
 /// RK4's stability limit on the negative real axis: h·|λ| ≤ 2.785 for a real eigenvalue λ < 0
 /// (the real root of 1 + z + z²/2 + z³/6 + z⁴/24 = 1 with z = −2.7853).

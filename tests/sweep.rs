@@ -305,7 +305,7 @@ values = [1e-5, 1e-3]
         rows[1]
     );
     assert!(
-        rows[2].starts_with("1,0.001,analytic,barrier_ismc,diverged,non-finite"),
+        rows[2].starts_with("1,0.001,analytic,barrier_ismc,diverged,diverged: |θ̇ of stage 1"),
         "{}",
         rows[2]
     );
@@ -519,8 +519,8 @@ fn slurm_job_array_merges_to_the_unsharded_run() {
 }
 
 /// Every shipped sweep file passes the checks that run before any case (every axis value and
-/// corner resolved on its base), with the case count its comment states: 5 × 4, 10 × 3 and
-/// 3 controllers × 64 draws.
+/// corner resolved on its base), with the case count its comment states: 10 × 5 × 2 × 2 × 2,
+/// 4 × 4 × 2, 3 controllers × 64 draws, 10 × 3, 2 × 2 × 6 and 5 × 4.
 #[test]
 fn shipped_sweep_files_pass_their_checks() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sweeps");
@@ -536,8 +536,11 @@ fn shipped_sweep_files_pass_their_checks() {
     assert_eq!(
         seen,
         vec![
+            ("breaking_point".to_string(), 400),
+            ("breaking_point_rapier".to_string(), 32),
             ("monte_carlo".to_string(), 192),
             ("period_controller".to_string(), 30),
+            ("rig_sensors".to_string(), 24),
             ("stiffness_disturbance".to_string(), 20),
         ]
     );

@@ -473,6 +473,17 @@ impl<'t, const S: usize> Books<'t, S> {
         if !finite {
             return Some(non_finite(t, x));
         }
+        if let Some(i) = x.iter().position(|v| v.abs() > STATE_LIMIT) {
+            return Some(Error::Diverged {
+                t,
+                what: format!(
+                    "{} of stage {} (plant state)",
+                    ["y", "ẏ", "θ", "θ̇"][i % 4],
+                    i / 4 + 1
+                ),
+                limit: STATE_LIMIT,
+            });
+        }
         self.check(t, ev);
         self.tick(k, cfg, t, r, x, u, ev);
         None
@@ -581,6 +592,13 @@ impl<'t, const S: usize> Books<'t, S> {
         }
     }
 }
+
+/// The bound on every plant state (rad, rad/s) beyond which a run is stopped as diverged:
+/// 1e6 rad is 1.6e5 turns, 1e6 rad/s 1e4 times the SRV02's no-load speed, so no arm that is
+/// still being controlled gets there, while a finite but runaway loop (an unsaturated law
+/// whose voltage grows without bound) would otherwise run on to 1e35 and report it as a
+/// tracking error.
+pub const STATE_LIMIT: f64 = 1e6;
 
 /// The stop error of a tick whose values are not all finite.
 #[cold]

@@ -67,31 +67,12 @@ pub struct ActuatorConfig {
     pub dac_range: Vec<f64>,
 }
 
-/// SplitMix64's finalizer (Steele, Lea, Flood, "Fast splittable pseudorandom number
-/// generators", OOPSLA 2014): a bijective 64-bit mix, used as a counter-based generator.
-#[inline]
-fn mix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-/// A uniform number in (0, 1) from 53 random bits, never 0.
-#[inline]
-fn unit(bits: u64) -> f64 {
-    ((bits >> 11) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64)
-}
-
-/// Two independent standard normal numbers for (seed, tick, channel), by Box–Muller on two
-/// counter-based uniforms (r cos φ, r sin φ): the same triple always gives the same pair.
+/// Two independent standard normal numbers for (seed, tick, channel): Box–Muller on the
+/// first two uniforms of the counter-based stream keyed by them
+/// ([`crate::numerics::rng::SplitMix64`]): the same triple always gives the same pair.
 #[inline]
 pub fn normal_pair(seed: u64, tick: u64, channel: u64) -> [f64; 2] {
-    let key = mix(seed ^ mix(tick ^ mix(channel)));
-    let (u1, u2) = (unit(mix(key)), unit(mix(key ^ 0x5851_F42D_4C95_7F2D)));
-    let r = (-2.0 * u1.ln()).sqrt();
-    let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
-    [r * c, r * s]
+    crate::numerics::rng::SplitMix64::stream(seed, tick, channel).normal_pair()
 }
 
 /// Q(v) = Δ round(v/Δ): the nearest multiple of the step Δ (> 0).

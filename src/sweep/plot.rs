@@ -450,6 +450,17 @@ fn histogram(path: &Path, spec: &SweepSpec, layout: &Layout, r: &Results, m: usi
     if !(lo.is_finite() && hi.is_finite()) {
         (lo, hi) = (0.0, 1.0);
     }
+    // Positive data over more than two decades (a few runs that failed among many that did
+    // not) is binned in log10: equal bins per decade, the axis labelled with the values.
+    let log = lo > 0.0 && hi / lo > 100.0;
+    if log {
+        for d in &mut data {
+            for v in d.iter_mut() {
+                *v = v.log10();
+            }
+        }
+        (lo, hi) = (lo.log10(), hi.log10());
+    }
     if hi <= lo {
         hi = lo + lo.abs().max(1e-12) * 0.1;
         lo -= lo.abs().max(1e-12) * 0.1;
@@ -472,8 +483,9 @@ fn histogram(path: &Path, spec: &SweepSpec, layout: &Layout, r: &Results, m: usi
     root.fill(&WHITE)?;
     let root = root.titled(
         &format!(
-            "{}: {metric} over the draws ({BINS} bins; completed cases)",
-            spec.name
+            "{}: {metric} over the draws ({BINS} {}bins; completed cases)",
+            spec.name,
+            if log { "logarithmic " } else { "" }
         ),
         (FONT, 18),
     )?;
@@ -492,7 +504,7 @@ fn histogram(path: &Path, spec: &SweepSpec, layout: &Layout, r: &Results, m: usi
             .y_desc("cases")
             .label_style((FONT, 13))
             .axis_desc_style((FONT, 14))
-            .x_label_formatter(&|v| fmt_num(*v))
+            .x_label_formatter(&|v| fmt_num(if log { 10f64.powf(*v) } else { *v }))
             .y_label_formatter(&|v| format!("{v:.0}"))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()?;

@@ -1,57 +1,11 @@
-//! Counter-based random draws: every (seed, case, axis) has its own stream, so a case's values
-//! do not depend on which thread or shard runs it, nor on the cases before it.
-//!
-//! Generator: SplitMix64 (Steele, Lea & Flood, "Fast splittable pseudorandom number
-//! generators", OOPSLA 2014; the finaliser as in Vigna's `splitmix64.c`):
-//! state_{i+1} = state_i + γ (γ = 0x9E3779B97F4A7C15), output = mix(state_{i+1}) with
-//! mix(z) = z' ^ (z' >> 31), z' from z by two xor-shift-multiply rounds. A stream starts at
-//! state_0 = mix(mix(seed) ^ mix(case ^ mix(axis + 1))): distinct keys give unrelated streams.
+//! Counter-based random draws: every (seed, case, axis) has its own stream
+//! ([`crate::numerics::rng::SplitMix64::stream`]), so a case's values do not depend on which
+//! thread or shard runs it, nor on the cases before it.
+
+pub use crate::numerics::rng::{mix, SplitMix64};
 
 use super::spec::DrawSpec;
 use crate::error::{Error, Result};
-
-const GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
-
-/// SplitMix64's output function (a bijection of u64).
-pub fn mix(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-/// One SplitMix64 stream.
-#[derive(Clone, Debug)]
-pub struct SplitMix64 {
-    state: u64,
-}
-
-impl SplitMix64 {
-    /// The stream of `axis` (its index among the sweep's axes) for `case` under `seed`.
-    pub fn stream(seed: u64, case: u64, axis: u64) -> Self {
-        SplitMix64 {
-            state: mix(mix(seed) ^ mix(case ^ mix(axis.wrapping_add(1)))),
-        }
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(GAMMA);
-        mix(self.state)
-    }
-
-    /// Uniform on [0, 1): the top 53 bits over 2⁵³ (every value a multiple of 2⁻⁵³).
-    pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-    }
-
-    /// Standard normal by Box–Muller (Box & Muller, Ann. Math. Statist. 29, 1958):
-    /// z = √(−2 ln u1) cos(2π u2), u1 ∈ (0, 1], u2 ∈ [0, 1). One z per two uniforms (the sine
-    /// partner is dropped, so each draw costs the same and streams stay aligned).
-    pub fn normal(&mut self) -> f64 {
-        let u1 = 1.0 - self.uniform();
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-    }
-}
 
 /// Redraws a truncated normal at most this many times; the sweep's validation refuses a
 /// window holding less than 1e-3 of the probability, so reaching it has probability < 0.999^1e5.
@@ -107,24 +61,6 @@ pub fn normal_cdf(z: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// SplitMix64 from state 1234567 gives the sequence of Vigna's `splitmix64.c` (the values
-    /// below were computed with an independent transcription of that C code in Python, 64-bit
-    /// wrapping arithmetic by masking).
-    #[test]
-    fn splitmix64_matches_the_reference_sequence() {
-        let mut r = SplitMix64 { state: 1234567 };
-        let want = [
-            6457827717110365317u64,
-            3203168211198807973,
-            9817491932198370423,
-            4593380528125082431,
-            16408922859458223821,
-        ];
-        for w in want {
-            assert_eq!(r.next_u64(), w);
-        }
-    }
 
     /// Φ at known points (tables: Φ(0) = 0.5, Φ(1) = 0.841344746, Φ(−1.96) = 0.024997895);
     /// the fit's error is below 1.2e-7 relative, so 1e-6 absolute is a margin.

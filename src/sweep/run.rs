@@ -171,7 +171,7 @@ pub fn header(sweep: &Sweep) -> String {
 /// `stopped` (any other early end); a case that could not be built or run is `error`.
 pub fn status(out: &RunOutput) -> &'static str {
     match &out.stopped {
-        Some(Error::NonFinite { .. }) => "diverged",
+        Some(Error::NonFinite { .. } | Error::Diverged { .. }) => "diverged",
         Some(Error::BarrierEscape { .. }) => "barrier_stop",
         Some(_) => "stopped",
         None if out.metrics.barrier_escapes > 0 => "escaped",
