@@ -7,7 +7,9 @@
 //! `analytic_sampled_sensors` is `analytic_sampled` with every sensor and actuator model on
 //! (its barrier escapes at once on the noisy velocities and the loop runs on with the clamped
 //! law); `analytic_sampled_lqr` and `analytic_sampled_lqr_sensors` are the same pair with LQR,
-//! which tracks on those measurements: the models' cost per tick is the ratio of each pair.
+//! which tracks on those measurements: the models' cost per tick is the ratio of each pair;
+//! `analytic_sampled_lqr_sensors_noiseless` leaves the noise out (its cost is the Gaussian
+//! draws).
 //! `stiff_as_printed/<sine|square>/20s` times a whole 20 s run of the paper's loop as printed
 //! with the stiff integrator (`scenarios/paper_*_raw_stiff.toml`; budget: under a minute).
 
@@ -52,10 +54,11 @@ fn bench(c: &mut Criterion) {
         sp.actuator.dac_range = 10.0;
         sp.actuator.delay_periods = 1;
     };
-    for (name, lqr, sensors) in [
-        ("analytic_sampled_sensors", false, true),
-        ("analytic_sampled_lqr", true, false),
-        ("analytic_sampled_lqr_sensors", true, true),
+    for (name, lqr, sensors, noise) in [
+        ("analytic_sampled_sensors", false, true, true),
+        ("analytic_sampled_lqr", true, false, false),
+        ("analytic_sampled_lqr_sensors", true, true, true),
+        ("analytic_sampled_lqr_sensors_noiseless", true, true, false),
     ] {
         let s = Scenario::embedded()
             .remove(0)
@@ -67,6 +70,9 @@ fn bench(c: &mut Criterion) {
                 }
                 if sensors {
                     hardware(sp);
+                }
+                if !noise {
+                    sp.sensors.noise_deg = 0.0;
                 }
             })
             .unwrap();

@@ -69,15 +69,34 @@ impl AnalyticPlant {
     /// at the same time share one evaluation of it.
     #[inline]
     pub fn derivative_with_tl(&self, x: &State, vm: f64, tl: f64) -> State {
+        let d = self.frictionless(x, vm, tl);
+        if self.coulomb.0 != 0.0 {
+            self.with_coulomb_term(d, x)
+        } else {
+            d
+        }
+    }
+
+    /// The model without the Coulomb term (the paper's Eq. 9).
+    #[inline(always)]
+    fn frictionless(&self, x: &State, vm: f64, tl: f64) -> State {
         let c = &self.coeff;
         let alpha = x[0] - x[2] - c.rest;
         let alpha_dot = x[1] - x[3];
-        let mut hub = c.b1 * alpha + c.df_hub * alpha_dot - c.f1 * x[3] + c.f2 * vm;
+        State::new(
+            x[1],
+            c.a1 * alpha - c.df_link * alpha_dot + tl,
+            x[3],
+            c.b1 * alpha + c.df_hub * alpha_dot - c.f1 * x[3] + c.f2 * vm,
+        )
+    }
+
+    /// ẋ4 − (Fc/Jeq) tanh(x4/ωs).
+    #[inline(always)]
+    fn with_coulomb_term(&self, mut d: State, x: &State) -> State {
         let (fc, ws) = self.coulomb;
-        if fc != 0.0 {
-            hub -= fc * (x[3] / ws).tanh();
-        }
-        State::new(x[1], c.a1 * alpha - c.df_link * alpha_dot + tl, x[3], hub)
+        d[3] -= fc * (x[3] / ws).tanh();
+        d
     }
 }
 
@@ -103,12 +122,22 @@ impl Plant for AnalyticPlant {
         let vm = u[0];
         let h = dt / self.substeps as f64;
         let mut tl = TimeMemo::new();
+        // The friction test once per call, not in every RK4 stage: without it the step is the
+        // paper model's instruction for instruction.
+        let coulomb = self.coulomb.0 != 0.0;
         for i in 0..self.substeps {
             let t = t0 + i as f64 * h;
-            self.x = rk4_step(t, &self.x, h, |t, x| {
-                let a = tl.get(t, |t| self.disturbance.accel(t));
-                self.derivative_with_tl(x, vm, a)
-            });
+            self.x = if coulomb {
+                rk4_step(t, &self.x, h, |t, x| {
+                    let a = tl.get(t, |t| self.disturbance.accel(t));
+                    self.with_coulomb_term(self.frictionless(x, vm, a), x)
+                })
+            } else {
+                rk4_step(t, &self.x, h, |t, x| {
+                    let a = tl.get(t, |t| self.disturbance.accel(t));
+                    self.frictionless(x, vm, a)
+                })
+            };
         }
         Ok(())
     }

@@ -765,8 +765,8 @@ fn sampled<const S: usize, P: Plant + ?Sized, C: Controller + ?Sized>(
         let xc: &[f64] = match sensors.as_mut() {
             None => x,
             Some(s) => {
-                s.measure(k, x, &mut xmbuf);
-                &xmbuf
+                s.measure(k, x, &mut xmbuf[..4 * n]);
+                &xmbuf[..4 * n]
             }
         };
         controller.eval(t, xc, r, z, &mut ev);

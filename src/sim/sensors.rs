@@ -9,8 +9,8 @@
 //! θ, α: the true motor and flex angles (rad); counts: the encoder's counts per revolution
 //! (Quanser's SRV02 and flexible-joint encoders: 4096 in quadrature, 8192 with the
 //! high-resolution option); n: independent zero-mean Gaussian noise of standard deviation σ
-//! (rad), drawn as a Box–Muller pair from (seed, k, stage) by a counter-based generator, so a
-//! run's noise does not depend on threads or on what else runs. The velocities the controller gets are
+//! (rad), drawn as a pair (Marsaglia's polar method) from (seed, k, stage) by a counter-based
+//! generator, so a run's noise does not depend on threads or on what else runs. The velocities the controller gets are
 //! - `exact`: the true θ̇, α̇ (the paper's assumption);
 //! - `filtered`: the filtered difference of Quanser's courseware, H(s) = ωc s/(s + ωc)
 //!   (ωc = 2π·50 rad/s by default), discretized by the bilinear (Tustin) transform at the
@@ -67,26 +67,41 @@ pub struct ActuatorConfig {
     pub dac_range: Vec<f64>,
 }
 
-/// Two independent standard normal numbers for (seed, tick, channel): Box–Muller on the
-/// first two uniforms of the counter-based stream keyed by them
+/// Two independent standard normal numbers for (seed, tick, channel): Marsaglia's polar method
+/// on the counter-based stream keyed by them
 /// ([`crate::numerics::rng::SplitMix64`]): the same triple always gives the same pair.
 #[inline]
 pub fn normal_pair(seed: u64, tick: u64, channel: u64) -> [f64; 2] {
     crate::numerics::rng::SplitMix64::stream(seed, tick, channel).normal_pair()
 }
 
-/// Q(v) = Δ round(v/Δ): the nearest multiple of the step Δ (> 0).
+/// Q(v) = Δ round(v/Δ): the nearest multiple of the step Δ (> 0), ties away from zero.
 #[inline]
 pub fn quantize(v: f64, step: f64) -> f64 {
-    step * (v / step).round()
+    quantize_by(v, step, 1.0 / step)
+}
+
+/// [`quantize`] with 1/Δ given (`inv`). Rounds by adding ±½ and truncating to an integer (the
+/// processor's conversion), not by `f64::round`, which the baseline x86-64 target computes in
+/// software (about 60 instructions); past 2⁵² steps, where every value is already an integer
+/// number of steps, v is returned.
+#[inline]
+fn quantize_by(v: f64, step: f64, inv: f64) -> f64 {
+    let r = v * inv;
+    if r.abs() < 4.5e15 {
+        step * ((r + 0.5f64.copysign(r)) as i64) as f64
+    } else {
+        v
+    }
 }
 
 /// The measurement side's state for one run (allocated once).
 #[derive(Clone, Debug)]
 pub struct Sensors {
     cfg: SensorConfig,
-    /// Δ, rad (0: exact).
+    /// Δ, rad (0: exact), and 1/Δ.
     step: f64,
+    inv_step: f64,
     /// Filter coefficients a, b.
     a: f64,
     b: f64,
@@ -107,6 +122,7 @@ impl Sensors {
         let wt = cfg.cutoff * period;
         Sensors {
             step,
+            inv_step: if step > 0.0 { 1.0 / step } else { 0.0 },
             a: (2.0 - wt) / (2.0 + wt),
             b: 2.0 * cfg.cutoff / (2.0 + wt),
             cfg,
@@ -123,7 +139,7 @@ impl Sensors {
         for (j, (xs, out)) in x.chunks_exact(4).zip(xm.chunks_exact_mut(4)).enumerate() {
             let truth = [xs[2], xs[0] - xs[2]];
             let rates = [xs[3], xs[1] - xs[3]];
-            // One Box–Muller pair per stage and tick: θ's noise and α's.
+            // One normal pair per stage and tick: θ's noise and α's.
             let noise = if self.cfg.noise > 0.0 {
                 normal_pair(self.cfg.seed, k, j as u64)
             } else {
@@ -133,7 +149,7 @@ impl Sensors {
             for c in 0..2 {
                 let mut v = truth[c];
                 if self.step > 0.0 {
-                    v = quantize(v, self.step);
+                    v = quantize_by(v, self.step, self.inv_step);
                 }
                 if self.cfg.noise > 0.0 {
                     v += self.cfg.noise * noise[c];
@@ -164,8 +180,9 @@ impl Sensors {
 #[derive(Clone, Debug)]
 pub struct Actuator {
     delay: usize,
-    /// Δu per stage (0: no DAC), and the ranges.
+    /// Δu per stage (0: no DAC), 1/Δu, and the ranges.
     steps: Vec<f64>,
+    inv_steps: Vec<f64>,
     ranges: Vec<f64>,
     /// The last `delay` inputs, oldest first at `head` (delay · N values).
     queue: Vec<f64>,
@@ -175,7 +192,7 @@ pub struct Actuator {
 impl Actuator {
     /// The model for an N-stage arm.
     pub fn new(cfg: &ActuatorConfig, n: usize) -> Self {
-        let steps = (0..n)
+        let steps: Vec<f64> = (0..n)
             .map(|j| {
                 if cfg.dac_bits == 0 {
                     0.0
@@ -186,6 +203,10 @@ impl Actuator {
             .collect();
         Actuator {
             delay: cfg.delay as usize,
+            inv_steps: steps
+                .iter()
+                .map(|&s: &f64| if s > 0.0 { 1.0 / s } else { 0.0 })
+                .collect(),
             steps,
             ranges: cfg.dac_range.clone(),
             queue: vec![0.0; cfg.delay as usize * n],
@@ -199,7 +220,7 @@ impl Actuator {
             let s = self.steps[j];
             if s > 0.0 {
                 let r = self.ranges[j];
-                *v = quantize(*v, s).clamp(-r, r);
+                *v = quantize_by(*v, s, self.inv_steps[j]).clamp(-r, r);
             }
         }
         if self.delay > 0 {
@@ -208,7 +229,10 @@ impl Actuator {
             for (q, v) in slot.iter_mut().zip(u.iter_mut()) {
                 std::mem::swap(q, v);
             }
-            self.head = (self.head + 1) % self.delay;
+            self.head += 1;
+            if self.head == self.delay {
+                self.head = 0;
+            }
         }
     }
 }
@@ -217,7 +241,8 @@ impl Actuator {
 mod tests {
     use super::*;
 
-    /// Quantization: the nearest multiple, ties away from zero (`f64::round`).
+    /// Quantization: the nearest multiple, ties away from zero (as `f64::round`), also far
+    /// from 0 and past the integer range of the fast path.
     #[test]
     fn quantize_rounds_to_the_nearest_count() {
         let d = std::f64::consts::TAU / 4096.0;
@@ -225,6 +250,12 @@ mod tests {
         assert_eq!(quantize(0.49 * d, d), 0.0);
         assert_eq!(quantize(0.51 * d, d), d);
         assert_eq!(quantize(-3.7 * d, d), -4.0 * d);
+        assert_eq!(quantize(2.5, 1.0), 3.0);
+        assert_eq!(quantize(-2.5, 1.0), -3.0);
+        for v in [12345.678, -9876.54321, 1e6] {
+            assert_eq!(quantize(v, d), d * (v / d).round(), "{v}");
+        }
+        assert_eq!(quantize(1e30, 1e-12), 1e30);
     }
 
     /// The noise is standard normal and the pair independent: over 2e5 pairs each sample mean
