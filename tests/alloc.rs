@@ -128,7 +128,7 @@ fn sensor_models_allocate_nothing_per_tick() {
         };
         let ctrl = s.controller().unwrap();
         let mut plant = s.analytic_plant();
-        let (n, _) = count(|| {
+        let (n, out) = count(|| {
             run_sampled(
                 &mut plant,
                 ctrl.as_ref(),
@@ -137,6 +137,8 @@ fn sensor_models_allocate_nothing_per_tick() {
                 &mut |_| {},
             )
         });
+        // The whole run happened (the law escapes on these measurements but runs on).
+        assert!(out.stopped.is_none(), "{:?}", out.stopped);
         counts.push(n);
     }
     assert_eq!(

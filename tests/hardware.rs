@@ -175,7 +175,8 @@ fn noise_is_seeded_and_has_its_sigma() {
     assert_ne!(s1, s3);
 }
 
-/// Sensor and actuator models need the sampled loop, and bad values name their field.
+/// Sensor and actuator models need the sampled loop, and bad values name their field (a delay
+/// queue beyond 1e6 periods, a DAC range without a DAC).
 #[test]
 fn io_models_are_refused_outside_the_sampled_loop() {
     let text = "name = \"x\"\n[controller]\nkind = \"barrier_ismc\"\n[reference]\nkind = \"sine\"\namplitude_deg = 35.0\nfrequency_hz = 0.1\n[timing]\ncoupling = \"continuous\"\nperiod_s = 1e-5\nduration_s = 0.1\n[sensors]\nencoder_counts = 4096\n";
@@ -184,7 +185,21 @@ fn io_models_are_refused_outside_the_sampled_loop() {
         .expect("refused")
         .to_string();
     assert!(e.contains("sensors") && e.contains("sampled"), "{e}");
+    let actuator_only = text.replace(
+        "[sensors]\nencoder_counts = 4096\n",
+        "[actuator]\ndelay_periods = 1\n",
+    );
+    let e = Scenario::from_str(&actuator_only, "x.toml", root(), "x")
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(e.contains("actuator") && e.contains("sampled"), "{e}");
     for (extra, field) in [
+        (
+            "[actuator]\ndelay_periods = 2000000\n",
+            "actuator.delay_periods",
+        ),
+        ("[actuator]\ndac_range = 5.0\n", "actuator.dac_range"),
         ("[sensors]\nnoise_deg = -1\n", "sensors.noise_deg"),
         (
             "[sensors]\nvelocity = \"filtered\"\nvelocity_cutoff_hz = 0\n",
@@ -195,4 +210,20 @@ fn io_models_are_refused_outside_the_sampled_loop() {
         let e = scenario(extra, 0.0, 0.1, 1e-3).err().expect(field);
         assert!(e.contains(field), "{e}");
     }
+}
+
+/// A velocity filter at or above the Nyquist frequency (ωc T ≥ 2) runs but is noted in the
+/// resolved scenario: 50 Hz at 1e-2 s is ωc T = π.
+#[test]
+fn filter_beyond_nyquist_is_noted() {
+    let sc = scenario("[sensors]\nvelocity = \"filtered\"\n", 0.0, 0.1, 1e-2).unwrap();
+    assert!(
+        sc.notes
+            .iter()
+            .any(|n| n.contains("velocity_cutoff_hz") && n.contains("Nyquist")),
+        "{:?}",
+        sc.notes
+    );
+    let fine = scenario("[sensors]\nvelocity = \"filtered\"\n", 0.0, 0.1, 1e-3).unwrap();
+    assert!(!fine.notes.iter().any(|n| n.contains("Nyquist")));
 }

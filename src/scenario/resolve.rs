@@ -106,6 +106,17 @@ impl Scenario {
         let (references, has_reference) = resolve_references(&spec, &c, n)?;
         let sim = resolve_timing(&spec, &c, &arm)?;
         check_friction_step(&spec, &true_arm, &c)?;
+        if let Some(sc) = sim.sensors.as_ref().filter(|s| {
+            s.velocity == crate::sim::sensors::VelocityEstimate::Filtered
+                && s.cutoff * spec.timing.period_s >= 2.0
+        }) {
+            notes.push(format!(
+                "sensors.velocity_cutoff_hz: {} Hz is at or above the Nyquist frequency of period_s = {} s (ωc T = {:.3} ≥ 2): the discretized filter's pole is ≤ 0 and its estimate oscillates",
+                spec.sensors.velocity_cutoff_hz,
+                spec.timing.period_s,
+                sc.cutoff * spec.timing.period_s
+            ));
+        }
         let chain = factory::chain_model(&true_arm, &spec)?;
         let file_plant = file_spec.plant.kind;
         let scenario = Scenario {
@@ -500,6 +511,9 @@ fn resolve_timing(spec: &ScenarioSpec, c: &Check, arm: &ArmDescription) -> Resul
     })
 }
 
+/// The longest computation delay, in periods (a queue of that many inputs per stage, 8 MB).
+const MAX_DELAY_PERIODS: u64 = 1_000_000;
+
 /// `[sensors]` and `[actuator]`: checked, and refused outside the sampled coupling (a real
 /// controller is sampled; the continuous loop evaluates the law on the exact state).
 fn resolve_io(
@@ -536,6 +550,25 @@ fn resolve_io(
     let actuator = if a.is_ideal() {
         None
     } else {
+        if a.dac_bits == 0 && a.dac_range != 0.0 {
+            return Err(c.bad(
+                "actuator.dac_range",
+                format!(
+                    "{}: a range without a DAC; set actuator.dac_bits (1…32) or drop dac_range",
+                    a.dac_range
+                ),
+            ));
+        }
+        // The delay queue holds delay_periods inputs per stage.
+        if a.delay_periods as u64 > MAX_DELAY_PERIODS {
+            return Err(c.bad(
+                "actuator.delay_periods",
+                format!(
+                    "{}: at most {MAX_DELAY_PERIODS} periods (the delay is a queue of that many inputs per stage)",
+                    a.delay_periods
+                ),
+            ));
+        }
         if a.dac_bits > 32 {
             return Err(c.bad(
                 "actuator.dac_bits",

@@ -569,9 +569,12 @@ impl Default for SensorSpec {
 }
 
 impl SensorSpec {
-    /// Whether the controller gets the exact state (the table can be left out).
+    /// Whether the controller gets the exact state: no quantization, no noise, exact
+    /// velocities (the seed and the cut-off alone change nothing; the table can be left out).
     pub fn is_exact(&self) -> bool {
-        *self == SensorSpec::default()
+        self.encoder_counts == 0
+            && self.noise_deg == 0.0
+            && self.velocity == crate::sim::sensors::VelocityEstimate::Exact
     }
 }
 
@@ -580,13 +583,14 @@ impl SensorSpec {
 #[serde(deny_unknown_fields, default)]
 pub struct ActuatorSpec {
     /// Whole control periods between a sample and the application of its input (the
-    /// computation delay). Default 0.
+    /// computation delay), at most 1e6. Default 0.
     pub delay_periods: u32,
     /// DAC resolution in bits over ±`dac_range` (Quanser's Q8: 16 bits over ±10 V), 1…32.
     /// Default 0: no quantization.
     pub dac_bits: u32,
     /// The DAC's range ±range, in the input's unit (V, or A for a current drive). Default 0:
-    /// each stage's URDF limit (`voltage_limit` / `current_limit`).
+    /// each stage's URDF limit (`voltage_limit` / `current_limit`). The DAC clamps to it, so it
+    /// saturates the input even with `[saturation]` off. Only with `dac_bits`.
     pub dac_range: f64,
 }
 

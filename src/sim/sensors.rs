@@ -9,7 +9,7 @@
 //! θ, α: the true motor and flex angles (rad); counts: the encoder's counts per revolution
 //! (Quanser's SRV02 and flexible-joint encoders: 4096 in quadrature, 8192 with the
 //! high-resolution option); n: independent zero-mean Gaussian noise of standard deviation σ
-//! (rad), drawn as a pair (Marsaglia's polar method) from (seed, k, stage) by a counter-based
+//! (rad), drawn as a pair (ziggurat normals) from (seed, k, stage) by a counter-based
 //! generator, so a run's noise does not depend on threads or on what else runs. The velocities the controller gets are
 //! - `exact`: the true θ̇, α̇ (the paper's assumption);
 //! - `filtered`: the filtered difference of Quanser's courseware, H(s) = ωc s/(s + ωc)
@@ -67,8 +67,8 @@ pub struct ActuatorConfig {
     pub dac_range: Vec<f64>,
 }
 
-/// Two independent standard normal numbers for (seed, tick, channel): Marsaglia's polar method
-/// on the counter-based stream keyed by them
+/// Two independent standard normal numbers for (seed, tick, channel): the ziggurat method on
+/// the counter-based stream keyed by them
 /// ([`crate::numerics::rng::SplitMix64`]): the same triple always gives the same pair.
 #[inline]
 pub fn normal_pair(seed: u64, tick: u64, channel: u64) -> [f64; 2] {
@@ -81,15 +81,25 @@ pub fn quantize(v: f64, step: f64) -> f64 {
     quantize_by(v, step, 1.0 / step)
 }
 
-/// [`quantize`] with 1/Δ given (`inv`). Rounds by adding ±½ and truncating to an integer (the
-/// processor's conversion), not by `f64::round`, which the baseline x86-64 target computes in
-/// software (about 60 instructions); past 2⁵² steps, where every value is already an integer
-/// number of steps, v is returned.
+/// [`quantize`] with 1/Δ given (`inv`). Rounds exactly as `f64::round` (ties away from zero)
+/// from the integer part t (the processor's truncating conversion) and the exact fraction
+/// r − t, not by calling `f64::round`, which the baseline x86-64 target computes in software
+/// (about 60 instructions). Beyond 4.5e15 steps, where every value is an integer number of
+/// steps already, v is returned.
 #[inline]
 fn quantize_by(v: f64, step: f64, inv: f64) -> f64 {
     let r = v * inv;
     if r.abs() < 4.5e15 {
-        step * ((r + 0.5f64.copysign(r)) as i64) as f64
+        let t = r as i64 as f64;
+        let f = r - t;
+        let n = if f >= 0.5 {
+            t + 1.0
+        } else if f <= -0.5 {
+            t - 1.0
+        } else {
+            t
+        };
+        step * n
     } else {
         v
     }
@@ -241,8 +251,8 @@ impl Actuator {
 mod tests {
     use super::*;
 
-    /// Quantization: the nearest multiple, ties away from zero (as `f64::round`), also far
-    /// from 0 and past the integer range of the fast path.
+    /// Quantization: the nearest multiple, ties away from zero (as `f64::round`, also just
+    /// below a tie), far from 0 and past the integer range of the fast path.
     #[test]
     fn quantize_rounds_to_the_nearest_count() {
         let d = std::f64::consts::TAU / 4096.0;
@@ -256,6 +266,9 @@ mod tests {
             assert_eq!(quantize(v, d), d * (v / d).round(), "{v}");
         }
         assert_eq!(quantize(1e30, 1e-12), 1e30);
+        // Just below a tie rounds down, as f64::round does.
+        let below = 0.5f64.next_down();
+        assert_eq!(quantize(below, 1.0), below.round());
     }
 
     /// The noise is standard normal and the pair independent: over 2e5 pairs each sample mean
@@ -347,7 +360,7 @@ mod tests {
         let want = wc * num / den;
         assert!((peak / want - 1.0).abs() < 1e-4, "{peak} vs {want}");
         let cont = wc * w / (w * w + wc * wc).sqrt();
-        assert!((want / cont - 1.0).abs() < 1e-3, "{want} vs {cont}");
+        assert!((want / cont - 1.0).abs() < 1e-4, "{want} vs {cont}");
     }
 
     /// The actuator applies the input `delay` ticks late (0 before), quantized to the DAC's

@@ -167,7 +167,7 @@ pub fn header(sweep: &Sweep) -> String {
 }
 
 /// A run's `status`: `ok`, `escaped` (completed with barrier escapes), `diverged` (the state
-/// or an input stopped being finite), `barrier_stop` (an escape under `on_escape = "stop"`),
+/// or an input stopped being finite, or the state passed `sim::STATE_LIMIT`), `barrier_stop` (an escape under `on_escape = "stop"`),
 /// `stopped` (any other early end); a case that could not be built or run is `error`.
 pub fn status(out: &RunOutput) -> &'static str {
     match &out.stopped {
