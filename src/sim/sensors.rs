@@ -146,42 +146,41 @@ impl Sensors {
     pub fn measure(&mut self, k: u64, x: &[f64], xm: &mut [f64]) {
         let first = !self.started;
         self.started = true;
-        for (j, (xs, out)) in x.chunks_exact(4).zip(xm.chunks_exact_mut(4)).enumerate() {
-            let truth = [xs[2], xs[0] - xs[2]];
-            let rates = [xs[3], xs[1] - xs[3]];
-            // One normal pair per stage and tick: θ's noise and α's.
-            let noise = if self.cfg.noise > 0.0 {
-                normal_pair(self.cfg.seed, k, j as u64)
+        let (step, inv, sigma) = (self.step, self.inv_step, self.cfg.noise);
+        let filtered = self.cfg.velocity == VelocityEstimate::Filtered;
+        let stages = x
+            .chunks_exact(4)
+            .zip(xm.chunks_exact_mut(4))
+            .zip(self.prev.iter_mut().zip(self.vel.iter_mut()));
+        for (j, ((xs, out), (prev, vel))) in stages.enumerate() {
+            let (th, al) = (xs[2], xs[0] - xs[2]);
+            let (mut mt, mut ma) = if step > 0.0 {
+                (quantize_by(th, step, inv), quantize_by(al, step, inv))
             } else {
-                [0.0; 2]
+                (th, al)
             };
-            let mut m = [0.0; 2];
-            for c in 0..2 {
-                let mut v = truth[c];
-                if self.step > 0.0 {
-                    v = quantize_by(v, self.step, self.inv_step);
-                }
-                if self.cfg.noise > 0.0 {
-                    v += self.cfg.noise * noise[c];
-                }
-                m[c] = v;
+            if sigma > 0.0 {
+                // One normal pair per stage and tick: θ's noise and α's.
+                let n = normal_pair(self.cfg.seed, k, j as u64);
+                mt += sigma * n[0];
+                ma += sigma * n[1];
             }
-            let w = match self.cfg.velocity {
-                VelocityEstimate::Exact => rates,
-                VelocityEstimate::Filtered => {
-                    if first {
-                        self.vel[j] = [0.0; 2];
-                    } else {
-                        for c in 0..2 {
-                            self.vel[j][c] =
-                                self.a * self.vel[j][c] + self.b * (m[c] - self.prev[j][c]);
-                        }
-                    }
-                    self.vel[j]
+            let (wt, wa) = if filtered {
+                if first {
+                    *vel = [0.0; 2];
+                } else {
+                    vel[0] = self.a * vel[0] + self.b * (mt - prev[0]);
+                    vel[1] = self.a * vel[1] + self.b * (ma - prev[1]);
                 }
+                (vel[0], vel[1])
+            } else {
+                (xs[3], xs[1] - xs[3])
             };
-            self.prev[j] = m;
-            out.copy_from_slice(&[m[0] + m[1], w[0] + w[1], m[0], w[0]]);
+            *prev = [mt, ma];
+            out[0] = mt + ma;
+            out[1] = wt + wa;
+            out[2] = mt;
+            out[3] = wt;
         }
     }
 }
