@@ -227,3 +227,31 @@ fn filter_beyond_nyquist_is_noted() {
     let fine = scenario("[sensors]\nvelocity = \"filtered\"\n", 0.0, 0.1, 1e-3).unwrap();
     assert!(!fine.notes.iter().any(|n| n.contains("Nyquist")));
 }
+
+/// On a 2-stage arm (the 2DSFL, current drives) each stage's input goes through its own slot of
+/// the delay queue and its own DAC range: with 3 periods of delay and an 8-bit DAC over ±0.5 A
+/// (steps of 1/256 A), the constant 0.1 A and −0.2 A are applied as their nearest DAC codes,
+/// each from the 4th tick on, and 0 before.
+#[test]
+fn delay_and_dac_act_per_stage_on_a_chain() {
+    let text =
+        "name = \"chain_io\"\n[plant]\nkind = \"analytic\"\nurdf = \"urdf/quanser_2dsfl.urdf\"\n\
+        [controller]\nkind = \"open_loop\"\n\
+        [[controller.profile]]\nkind = \"constant\"\nvalue = 0.1\n\
+        [[controller.profile]]\nkind = \"constant\"\nvalue = -0.2\n\
+        [timing]\ncoupling = \"sampled\"\nperiod_s = 1e-3\nduration_s = 0.02\n\
+        [output]\nrecord_every_s = 1e-3\n\
+        [actuator]\ndelay_periods = 3\ndac_bits = 8\ndac_range = 0.5\n";
+    let sc = Scenario::from_str(text, "chain_io.toml", root(), "chain_io").unwrap();
+    let out = sc.run(&mut |_| {}).unwrap();
+    let step = 1.0 / 256.0;
+    for (st, want) in out.trajectory.stages.iter().zip([0.1f64, -0.2]) {
+        let code = step * (want / step).round();
+        assert!(st.u[..3].iter().all(|&u| u == 0.0), "{:?}", &st.u[..4]);
+        assert!(
+            st.u[3..].iter().all(|&u| u == code),
+            "{:?} vs {code}",
+            &st.u[..5]
+        );
+    }
+}
