@@ -82,6 +82,9 @@ fn encoders_quantize_what_the_controller_sees() {
     let mut off_grid = 0;
     for (k, m) in seen.iter().enumerate() {
         let (th, al) = (tr.theta[k], tr.alpha[k]);
+        // αm is recovered as y − θm, so it carries the round-off of that subtraction (~1e-16 of
+        // the angles, 1e-12 is a margin); θm is the stored count times Δ (round-off ~1e-16 of
+        // the count, so 1e-6 of a count is a margin; a missing quantization is off by up to ½).
         let (thm, alm) = (m[2], m[0] - m[2]);
         assert!(
             (thm / d - (thm / d).round()).abs() < 1e-6,
@@ -89,6 +92,7 @@ fn encoders_quantize_what_the_controller_sees() {
         );
         assert!((thm - th).abs() <= 0.5 * d + 1e-15 && (alm - al).abs() <= 0.5 * d + 1e-12);
         assert_eq!(m[3], tr.theta_dot[k], "exact velocity by default");
+        // The truth is off the grid by more than 1e-3 of a count almost everywhere.
         if (th / d - (th / d).round()).abs() > 1e-3 {
             off_grid += 1;
         }

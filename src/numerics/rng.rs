@@ -53,7 +53,7 @@ impl SplitMix64 {
     /// Two independent standard normals by the ziggurat method (Marsaglia & Tsang, "The
     /// ziggurat method for generating random variables", J. Statistical Software 5(8), 2000;
     /// 128 layers, their `RNOR`): each from one 32-bit half of one 64-bit output, accepted
-    /// inside its layer's rectangle (98.8 % of draws: one multiply and one compare) and
+    /// inside its layer's rectangle (nearly every draw: one multiply and one compare) and
     /// otherwise resolved by the wedge or tail test on further draws of the stream. The fast
     /// path leaves the values on a grid of r/2³¹ ≈ 1.6e-9 (r = 3.44): far below any noise σ.
     pub fn normal_pair(&mut self) -> [f64; 2] {

@@ -105,19 +105,21 @@ impl Scenario {
         }
         let (references, has_reference) = resolve_references(&spec, &c, n)?;
         let sim = resolve_timing(&spec, &c, &arm)?;
-        check_friction_step(&spec, &true_arm, &c)?;
-        if let Some(sc) = sim.sensors.as_ref().filter(|s| {
-            s.velocity == crate::sim::sensors::VelocityEstimate::Filtered
-                && s.cutoff * spec.timing.period_s >= 2.0
-        }) {
+        if let Some(wt) = sim
+            .sensors
+            .as_ref()
+            .filter(|s| s.velocity == crate::sim::sensors::VelocityEstimate::Filtered)
+            .map(|s| s.cutoff * spec.timing.period_s)
+            .filter(|&wt| wt >= 2.0)
+        {
             notes.push(format!(
-                "sensors.velocity_cutoff_hz: {} Hz is at or above the Nyquist frequency of period_s = {} s (ωc T = {:.3} ≥ 2): the discretized filter's pole is ≤ 0 and its estimate oscillates",
+                "sensors.velocity_cutoff_hz: {} Hz is at or above the Nyquist frequency of period_s = {} s (ωc T = {wt:.3} ≥ 2): the discretized filter's pole is ≤ 0 and its estimate oscillates",
                 spec.sensors.velocity_cutoff_hz,
                 spec.timing.period_s,
-                sc.cutoff * spec.timing.period_s
             ));
         }
         let chain = factory::chain_model(&true_arm, &spec)?;
+        check_friction_step(&spec, &true_arm, chain.as_deref(), &c)?;
         let file_plant = file_spec.plant.kind;
         let scenario = Scenario {
             spec,
@@ -603,14 +605,20 @@ fn resolve_io(
 /// The regularized Coulomb friction is resolved by the explicit integration step: near rest it
 /// is a viscous slope Fc/ωs on the motor DoF, a real eigenvalue λ = −Fc/(ωs J) with J the DoF's
 /// effective inertia 1/(M⁻¹)θθ at q = 0 (Jeq for a stage on the fixed base; for a later stage
-/// less than its Jeq, because link j−1, which takes the reaction, is free on this time scale).
+/// less than its Jeq, because link j−1, which takes the reaction, is free on this time scale;
+/// M from `chain`, the scenario's model of the true arm, when it has one).
 /// RK4 (real-axis limit 2.785/|λ|) and rapier's semi-implicit Euler (2/|λ|) need h |λ| < 2;
 /// rapier's `mid_step` input sampling extrapolates the rate (v + (h/2) a), a two-step recursion
 /// stable for h |λ| < 1. The step h is period_s / substeps on the analytic plants and rapier's
 /// physics step on rapier (the torque is held over its solver substeps). The stiff integrator
 /// is implicit and needs no limit; `timing.allow_unstable_step` lifts the check, as it does the
 /// controller's.
-fn check_friction_step(spec: &ScenarioSpec, arm: &ArmDescription, c: &Check) -> Result<()> {
+fn check_friction_step(
+    spec: &ScenarioSpec,
+    arm: &ArmDescription,
+    chain: Option<&crate::dynamics::ChainModel>,
+    c: &Check,
+) -> Result<()> {
     let t = &spec.timing;
     if t.integrator == Integrator::Stiff
         || t.allow_unstable_step
@@ -634,9 +642,17 @@ fn check_friction_step(spec: &ScenarioSpec, arm: &ArmDescription, c: &Check) -> 
     let inertia: Vec<f64> = if arm.n_stages() == 1 {
         vec![arm.stages[0].lumped().jeq]
     } else {
-        let model = crate::dynamics::ChainModel::new(arm)?;
-        let mut data = crate::dynamics::ChainData::new(&model);
-        let m = crate::dynamics::crba(&model, &mut data, &vec![0.0; model.n_dof()]).clone();
+        // The scenario's own model of the true arm (built for every chain), else one here.
+        let owned;
+        let model = match chain {
+            Some(m) => m,
+            None => {
+                owned = crate::dynamics::ChainModel::new(arm)?;
+                &owned
+            }
+        };
+        let mut data = crate::dynamics::ChainData::new(model);
+        let m = crate::dynamics::crba(model, &mut data, &vec![0.0; model.n_dof()]).clone();
         let inv = m.try_inverse().ok_or_else(|| {
             c.bad(
                 "plant.urdf",

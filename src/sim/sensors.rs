@@ -84,7 +84,7 @@ pub fn quantize(v: f64, step: f64) -> f64 {
 /// [`quantize`] with 1/Δ given (`inv`). Rounds exactly as `f64::round` (ties away from zero)
 /// from the integer part t (the processor's truncating conversion) and the exact fraction
 /// r − t, not by calling `f64::round`, which the baseline x86-64 target computes in software
-/// (about 60 instructions). Beyond 4.5e15 steps, where every value is an integer number of
+/// (about 19 instructions per call under callgrind). Beyond 4.5e15 steps, where every value is an integer number of
 /// steps already, v is returned.
 #[inline]
 fn quantize_by(v: f64, step: f64, inv: f64) -> f64 {

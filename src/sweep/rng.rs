@@ -2,7 +2,7 @@
 //! ([`crate::numerics::rng::SplitMix64::stream`]), so a case's values do not depend on which
 //! thread or shard runs it, nor on the cases before it.
 
-pub use crate::numerics::rng::{mix, SplitMix64};
+pub use crate::numerics::rng::SplitMix64;
 
 use super::spec::DrawSpec;
 use crate::error::{Error, Result};
