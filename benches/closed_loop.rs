@@ -10,7 +10,8 @@
 //! law); `analytic_sampled_lqr` and `analytic_sampled_lqr_sensors` are the same pair with LQR,
 //! which tracks on those measurements: the models' cost per tick is the ratio of each pair;
 //! `analytic_sampled_lqr_sensors_noiseless` leaves the noise out (its cost is the Gaussian
-//! draws).
+//! draws), and `analytic_sampled_lqr_sensors_smd` estimates the velocities by the paper's SMD
+//! instead of the filter (noiseless; its cost is two `atan` per stage and tick).
 //! `stiff_as_printed/<sine|square>/20s` times a whole 20 s run of the paper's loop as printed
 //! with the stiff integrator (`scenarios/paper_*_raw_stiff.toml`; budget: under a minute).
 
@@ -64,11 +65,19 @@ fn bench(c: &mut Criterion) {
         sp.actuator.dac_range = 10.0;
         sp.actuator.delay_periods = 1;
     };
-    for (name, lqr, sensors, noise) in [
-        ("analytic_sampled_sensors", false, true, true),
-        ("analytic_sampled_lqr", true, false, false),
-        ("analytic_sampled_lqr_sensors", true, true, true),
-        ("analytic_sampled_lqr_sensors_noiseless", true, true, false),
+    use flexarm::sim::sensors::VelocityEstimate::{Filtered, Smd};
+    for (name, lqr, sensors, noise, velocity) in [
+        ("analytic_sampled_sensors", false, true, true, Filtered),
+        ("analytic_sampled_lqr", true, false, false, Filtered),
+        ("analytic_sampled_lqr_sensors", true, true, true, Filtered),
+        (
+            "analytic_sampled_lqr_sensors_noiseless",
+            true,
+            true,
+            false,
+            Filtered,
+        ),
+        ("analytic_sampled_lqr_sensors_smd", true, true, false, Smd),
     ] {
         let s = Scenario::embedded()
             .remove(0)
@@ -80,6 +89,7 @@ fn bench(c: &mut Criterion) {
                 }
                 if sensors {
                     hardware(sp);
+                    sp.sensors.velocity = velocity;
                 }
                 if !noise {
                     sp.sensors.noise_deg = 0.0;
