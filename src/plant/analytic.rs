@@ -394,6 +394,17 @@ mod tests {
         (a, Vector4::new(0.0, 0.0, 0.0, c.f2))
     }
 
+    /// The paper's coefficients with a rest angle α0 (rad) and flex damping dℓ, dh (1/s), all
+    /// zero in the paper, so that every entry of A and the constant forcing are exercised.
+    fn with_rest_and_damping(rest: f64, df_link: f64, df_hub: f64) -> Coefficients {
+        Coefficients {
+            rest,
+            df_link,
+            df_hub,
+            ..ArmParams::paper().coefficients()
+        }
+    }
+
     /// The affine map is the stage-by-stage RK4 step of the same model (written out here as
     /// `rk4_step` on [`AnalyticPlant::frictionless`], an independent evaluation) over 2000 seeded
     /// random states, voltages and TL stage values at h = 1e-5, 1e-4 and 1e-3 s, with the rest
@@ -404,11 +415,7 @@ mod tests {
     /// off by (h|λ|)ⁿ|x|/n! ≥ 1e-12 relative at h = 1e-3 s.
     #[test]
     fn affine_map_is_the_stage_by_stage_rk4() {
-        let mut c = ArmParams::paper().coefficients();
-        // A rest angle and flex damping (zero in the paper) so that every entry of A is used.
-        c.rest = 0.013;
-        c.df_link = 3.0;
-        c.df_hub = 5.0;
+        let c = with_rest_and_damping(0.013, 3.0, 5.0);
         let p = AnalyticPlant::new(c, Disturbance::NONE, 1);
         let mut rng = crate::numerics::rng::SplitMix64::stream(7, 0, 0);
         let mut u = || 2.0 * rng.uniform() - 1.0;
@@ -484,10 +491,7 @@ mod tests {
     /// A ω dt/2 and the increment by ≥ 1e-7 of itself.
     #[test]
     fn advance_is_rk4_of_the_derivative_on_every_path() {
-        let mut c = ArmParams::paper().coefficients();
-        c.rest = 0.01;
-        c.df_link = 2.0;
-        c.df_hub = 1.0;
+        let c = with_rest_and_damping(0.01, 2.0, 1.0);
         let d = Disturbance {
             amplitude: 0.35,
             omega: 630.0,

@@ -109,7 +109,7 @@ impl Scenario {
         if let Some(wt) = sim
             .sensors
             .as_ref()
-            .filter(|s| s.velocity == crate::sim::sensors::VelocityEstimate::Filtered)
+            .filter(|s| s.velocity == VelocityEstimate::Filtered)
             .map(|s| s.cutoff * spec.timing.period_s)
             .filter(|&wt| wt >= 2.0)
         {
