@@ -47,6 +47,13 @@
 //! periods later: the input held over [t_k, t_k+1] is the one computed at tick k − delay (0
 //! before the first). The recorded input is the one applied.
 //!
+//! The kernel delays first and quantizes what leaves the queue: Q is a pure function and
+//! Q(0) = 0, so the applied input is the same, bit for bit, as quantizing before the queue. The
+//! order matters for time only: the value that leaves the queue was computed `delay` periods
+//! ago, so with a delay its quantization waits for nothing, while the input computed now goes
+//! into the queue without the DAC's chain of dependent operations (about 25 cycles: multiply,
+//! round, convert, multiply, clamp) between the law and the next tick.
+//!
 //! # Cost
 //! Each combination of the models that are on (encoders, noise, estimator; DAC, delay of 0, 1
 //! or more periods) and of one stage or many has its own kernel, chosen once when the model is
@@ -381,23 +388,42 @@ impl Sensors {
 }
 
 /// One tick of the filtered difference on y with state [y_{k−1}, v_{k−1}] (module doc):
-/// v_k = a v_{k−1} + b (y − y_{k−1}); returns v_k.
+/// v_k = a v_{k−1} + b (y − y_{k−1}), kept out of the subnormal range ([`normal_or_zero`]);
+/// returns v_k.
 #[inline(always)]
 fn filter_step(st: &mut [f64; 2], y: f64, a: f64, b: f64) -> f64 {
-    st[1] = a * st[1] + b * (y - st[0]);
+    st[1] = normal_or_zero(a * st[1] + b * (y - st[0]));
     st[0] = y;
     st[1]
 }
 
+/// v, or 0 if v is subnormal (|v| < 2.2e-308, `f64::MIN_POSITIVE`). An estimator's state on a
+/// reading that does not change decays geometrically: the filter's v by a per tick (0.997 at
+/// 1e-5 s, so within 2.3 s of a constant count), the differentiator's η and v on a reading of
+/// 0. Without the flush it would pass through the subnormal range, where x86 processors take
+/// a microcode assist of about 100 cycles per operation on such an operand: +12 % of time on
+/// 20 s of the 1 kHz rig's models at 1e-5 s (docs/PERFORMANCE.md). A value below 2.2e-308 rad
+/// or rad/s moves no measured or applied quantity (the law adds it to values of ordinary size,
+/// which absorb it), so every shipped run is bit-identical with and without the flush.
+#[inline(always)]
+fn normal_or_zero(v: f64) -> f64 {
+    if v.abs() < f64::MIN_POSITIVE {
+        0.0
+    } else {
+        v
+    }
+}
+
 /// One forward-Euler step of the paper's differentiator (Eq. 46; module doc) on the measured
 /// angle y (rad) with state [η (rad), v (rad/s)] and `g` = [ko (rad/s), γo (rad⁻¹), ko T (rad),
-/// T/τo (1)]: so = y − η, η += ko T atan(γo so), v += (T/τo)(ko atan(γo so) − v); returns v.
+/// T/τo (1)]: so = y − η, η += ko T atan(γo so), v += (T/τo)(ko atan(γo so) − v), each kept
+/// out of the subnormal range ([`normal_or_zero`]); returns v.
 #[inline(always)]
 fn smd_step(st: &mut [f64; 2], y: f64, g: [f64; 4]) -> f64 {
     let [ko, gamma, ko_t, t_tau] = g;
     let at = (gamma * (y - st[0])).atan();
-    st[0] += ko_t * at;
-    st[1] += t_tau * (ko * at - st[1]);
+    st[0] = normal_or_zero(st[0] + ko_t * at);
+    st[1] = normal_or_zero(st[1] + t_tau * (ko * at - st[1]));
     st[1]
 }
 
@@ -470,25 +496,11 @@ impl Actuator {
     }
 
     /// [`Actuator::apply`] for `S` stages (`S = 0`: `u.len()`) with the DAC (`Q`) and the
-    /// delay's kind (`D`) fixed.
+    /// delay's kind (`D`) fixed. Delays, then quantizes the input that leaves the queue (the
+    /// module doc says why that order gives the same input, sooner).
     fn kernel<const S: usize, const Q: bool, const D: u8>(&mut self, u: &mut [f64]) {
         let n = if S > 0 { S } else { u.len() };
         let u = &mut u[..n];
-        if Q {
-            let dac = &self.dac[..n];
-            for j in 0..n {
-                let [s, inv, r] = dac[j];
-                // As f64::clamp, without its check of the bounds (−r < r here).
-                let v = quantize_by(u[j], s, inv);
-                u[j] = if v < -r {
-                    -r
-                } else if v > r {
-                    r
-                } else {
-                    v
-                };
-            }
-        }
         if D == ONE_PERIOD {
             let slot = &mut self.queue[..n];
             for j in 0..n {
@@ -502,6 +514,21 @@ impl Actuator {
             self.head += 1;
             if self.head == self.delay {
                 self.head = 0;
+            }
+        }
+        if Q {
+            let dac = &self.dac[..n];
+            for j in 0..n {
+                let [s, inv, r] = dac[j];
+                // As f64::clamp, without its check of the bounds (−r < r here).
+                let v = quantize_by(u[j], s, inv);
+                u[j] = if v < -r {
+                    -r
+                } else if v > r {
+                    r
+                } else {
+                    v
+                };
             }
         }
     }
@@ -826,5 +853,102 @@ mod tests {
         let mut u = [0.0];
         a.apply(&mut u);
         assert_eq!(u[0], -8.0, "clamped to the range");
+    }
+
+    /// Every actuator kernel (delay 0, 1 and 3; one stage and three, with per-stage ranges)
+    /// applies at tick k exactly clamp(Q(u_{k−delay}), ±range), 0 before: quantizing what
+    /// leaves the queue gives, bit for bit, the input quantized before it (the order the
+    /// module doc gives a reason for). The reference is `quantize` and `f64::clamp` on the
+    /// stored inputs; 2 000 seeded inputs over ±1.5 ranges, so the clamp is hit too.
+    #[test]
+    fn delayed_dac_input_is_the_quantized_input_of_delay_ticks_before() {
+        let mut g = crate::numerics::rng::SplitMix64::stream(11, 0, 0);
+        for delay in [0u32, 1, 3] {
+            for ranges in [vec![10.0], vec![10.0, 5.0, 24.0]] {
+                let n = ranges.len();
+                let cfg = ActuatorConfig {
+                    delay,
+                    dac_bits: 12,
+                    dac_range: ranges.clone(),
+                };
+                let mut a = Actuator::new(&cfg, n);
+                let mut sent: Vec<Vec<f64>> = Vec::new();
+                for k in 0..2_000usize {
+                    let u: Vec<f64> = ranges
+                        .iter()
+                        .map(|r| 3.0 * r * (g.uniform() - 0.5))
+                        .collect();
+                    let mut applied = u.clone();
+                    a.apply(&mut applied);
+                    sent.push(u);
+                    for j in 0..n {
+                        let want = match k.checked_sub(delay as usize) {
+                            None => 0.0,
+                            Some(i) => {
+                                let step = 2.0 * ranges[j] / 4096.0;
+                                quantize(sent[i][j], step).clamp(-ranges[j], ranges[j])
+                            }
+                        };
+                        assert_eq!(
+                            applied[j].to_bits(),
+                            want.to_bits(),
+                            "delay {delay}, stage {j} of {n}, tick {k}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    /// The estimators' states on a reading that stops changing decay to exactly 0 without
+    /// ever holding a subnormal value, and until the flush they are the plain recursions'
+    /// values bit for bit (the reference loops below, written without the flush). Filter: one
+    /// count's step, then that count held, at 1e-5 s (a = 0.997: the decay takes about 2.3 s
+    /// of ticks). Differentiator: η and v after a reading of one count that returns to 0, at
+    /// 1 kHz with its default gains (both poles 0.5 and 0.69).
+    #[test]
+    fn estimator_states_decay_to_zero_without_subnormals() {
+        let normal_or_zero = |v: f64| v == 0.0 || v.abs() >= f64::MIN_POSITIVE;
+        let d = std::f64::consts::TAU / 4096.0;
+        let (t, wc) = (1e-5, std::f64::consts::TAU * 50.0);
+        let (a, b) = ((2.0 - wc * t) / (2.0 + wc * t), 2.0 * wc / (2.0 + wc * t));
+        let mut st = [0.0, 0.0];
+        let (mut ry, mut rv) = (0.0f64, 0.0f64);
+        let mut flushed_at = None;
+        for k in 0..400_000 {
+            let y = if k == 0 { 0.0 } else { d };
+            let v = filter_step(&mut st, y, a, b);
+            rv = a * rv + b * (y - ry);
+            ry = y;
+            assert!(normal_or_zero(v), "tick {k}: v = {v:e}");
+            if rv != 0.0 && rv.abs() < f64::MIN_POSITIVE {
+                flushed_at.get_or_insert(k);
+            } else if flushed_at.is_none() {
+                assert_eq!(v.to_bits(), rv.to_bits(), "tick {k}");
+            }
+        }
+        assert_eq!(st[1], 0.0);
+        assert!(flushed_at.is_some_and(|k| k > 200_000), "{flushed_at:?}");
+
+        let g = SmdGains::default();
+        let t = 1e-3;
+        let p = [g.ko, g.gamma, g.ko * t, t / g.tau];
+        let mut st = [0.0, 0.0];
+        let (mut re, mut rv) = (0.0f64, 0.0f64);
+        for k in 0..5_000 {
+            let y = if k < 50 { d } else { 0.0 };
+            let v = smd_step(&mut st, y, p);
+            let at = (p[1] * (y - re)).atan();
+            re += p[2] * at;
+            rv += p[3] * (p[0] * at - rv);
+            assert!(
+                normal_or_zero(st[0]) && normal_or_zero(v),
+                "tick {k}: {st:?}"
+            );
+            if re.abs() >= f64::MIN_POSITIVE && rv.abs() >= f64::MIN_POSITIVE {
+                assert_eq!([st[0].to_bits(), v.to_bits()], [re.to_bits(), rv.to_bits()]);
+            }
+        }
+        assert_eq!(st, [0.0, 0.0]);
     }
 }
