@@ -15,7 +15,9 @@
 //! `stiff_as_printed/<sine|square>/20s` times a whole 20 s run of the paper's loop as printed
 //! with the stiff integrator (`scenarios/paper_*_raw_stiff.toml`; budget: under a minute).
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use criterion::{
+    criterion_group, criterion_main, BenchmarkId, Criterion, SamplingMode, Throughput,
+};
 use flexarm::scenario::{PlantKind, Scenario};
 use flexarm::sim::{continuous_period, ContinuousWork, Coupling};
 use std::hint::black_box;
@@ -66,6 +68,11 @@ fn bench(c: &mut Criterion) {
         sp.actuator.delay_periods = 1;
     };
     use flexarm::sim::sensors::VelocityEstimate::{Filtered, Smd};
+    // The models' benchmarks below are compared with each other (the sensor budget), so each
+    // takes 50 equal samples of about 0.1 s instead of 10 growing ones: the machine's slow
+    // spells last seconds, and with short samples every benchmark has some outside them,
+    // which the fastest-sample ratios of `perf_report` then compare (its doc says why).
+    g.sample_size(50).sampling_mode(SamplingMode::Flat);
     for (name, lqr, sensors, noise, velocity) in [
         ("analytic_sampled_sensors", false, true, true, Filtered),
         ("analytic_sampled_lqr", true, false, false, Filtered),
@@ -100,6 +107,7 @@ fn bench(c: &mut Criterion) {
             b.iter(|| s.run(&mut |_| {}).unwrap())
         });
     }
+    g.sample_size(10).sampling_mode(SamplingMode::Auto);
     // The continuous coupling's bare joint ODE (plant + law at every RK4 stage, no metrics,
     // recording or checks) over the same second: what the continuous tick contains.
     let s = Scenario::embedded()

@@ -1,5 +1,5 @@
-//! Reads criterion's results (`target/criterion/**/new/{benchmark,estimates}.json`) from the
-//! last `cargo bench` and prints the performance table and the budget ratios of
+//! Reads criterion's results (`target/criterion/**/new/{benchmark,estimates,sample}.json`)
+//! from the last `cargo bench` and prints the performance table and the budget ratios of
 //! docs/PERFORMANCE.md, all from that one run, plus the chains' cost exponents and the
 //! equal-accuracy comparison of the two chain plants (whose step-size study it runs itself:
 //! deterministic simulations, not timings). Usage:
@@ -8,6 +8,17 @@
 //! cargo bench && cargo run --release --example perf_report
 //! ```
 //! Exit code 1 if a budget is missed, 2 if results are missing.
+//!
+//! Every figure and ratio is computed from each benchmark's **fastest sample** (criterion's
+//! sample i times a batch of iterations; its time per iteration is the batch's mean), with the
+//! mean over all samples and its standard error printed beside it. On a shared machine the
+//! disturbances only ever add time. On the project's machine the core runs slower for seconds
+//! at a time (user CPU time grows with the wall clock, so it is not stolen time): one
+//! benchmark's ten samples read 5.25 to 8.98 ms per iteration in one run, so a mean taken in a
+//! slow spell compares badly with its neighbour's taken in a fast one.
+//! The minimum is the robust estimate of the undisturbed time (J. Chen and J. Revels, "Robust
+//! benchmarking in noisy environments", arXiv:1608.04295, 2016), and a ratio of two minima
+//! compares the two codes, not the two spells.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -46,8 +57,8 @@ fn main() {
         );
         std::process::exit(2);
     }
-    // full id → (mean ns, standard error ns)
-    let mut res: BTreeMap<String, (f64, f64)> = BTreeMap::new();
+    // full id → (fastest sample's ns per iteration, mean ns, standard error ns)
+    let mut res: BTreeMap<String, (f64, f64, f64)> = BTreeMap::new();
     for f in files {
         let read = |p: &Path| -> serde_json::Value {
             serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
@@ -55,10 +66,30 @@ fn main() {
         let b = read(&f);
         let e = read(&f.with_file_name("estimates.json"));
         let id = b["full_id"].as_str().unwrap_or_default().to_string();
+        let mean = e["mean"]["point_estimate"].as_f64().unwrap();
+        // Sample i: `iters[i]` iterations in `times[i]` ns.
+        // (Missing or unreadable: the mean stands in.)
+        let smp: serde_json::Value = std::fs::read_to_string(f.with_file_name("sample.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .unwrap_or_default();
+        let col = |k: &str| -> Vec<f64> {
+            smp[k]
+                .as_array()
+                .map(|a| a.iter().filter_map(|v| v.as_f64()).collect())
+                .unwrap_or_default()
+        };
+        let fastest = col("times")
+            .iter()
+            .zip(col("iters"))
+            .filter(|(_, n)| *n > 0.0)
+            .map(|(t, n)| t / n)
+            .fold(f64::INFINITY, f64::min);
         res.insert(
             id,
             (
-                e["mean"]["point_estimate"].as_f64().unwrap(),
+                if fastest.is_finite() { fastest } else { mean },
+                mean,
                 e["mean"]["standard_error"].as_f64().unwrap(),
             ),
         );
@@ -72,9 +103,9 @@ fn main() {
             format!("{:.2} ms", ns / 1e6)
         }
     };
-    println!("| benchmark | mean | ± s.e. |\n|---|---:|---:|");
-    for (id, (m, se)) in &res {
-        println!("| `{id}` | {} | {} |", fmt(*m), fmt(*se));
+    println!("| benchmark | fastest sample | mean | ± s.e. |\n|---|---:|---:|---:|");
+    for (id, (f, m, se)) in &res {
+        println!("| `{id}` | {} | {} | {} |", fmt(*f), fmt(*m), fmt(*se));
     }
     let get = |id: &str| res.get(id).map(|v| v.0);
     let mut missed = false;
@@ -94,7 +125,7 @@ fn main() {
         }
         None => println!("| {what} | – | | not measured |"),
     };
-    println!("\n| ratio (one run) | measured | budget | |\n|---|---:|---:|---|");
+    println!("\n| ratio (one run, fastest samples) | measured | budget | |\n|---|---:|---:|---|");
     let plant_a = get("plant_step/analytic_rk4/0.00001");
     let tick = |c: &str| get(&format!("closed_loop/analytic_{c}/1s")).map(|v| v / TICKS_PER_S);
     line(
@@ -205,7 +236,9 @@ fn main() {
             let sxx: f64 = p.iter().map(|q| (q.0 - mx).powi(2)).sum();
             (p.len() >= 2).then(|| sxy / sxx)
         };
-        println!("\n| ratio (one run) | measured | budget | |\n|---|---:|---:|---|");
+        println!(
+            "\n| ratio (one run, fastest samples) | measured | budget | |\n|---|---:|---:|---|"
+        );
         line(
             "analytic chain: fitted cost exponent over N = 2…32",
             fit(&ac),
@@ -263,7 +296,9 @@ fn main() {
                     .map_or("–".into(), |p| format!("{:.2}", v / p.1));
                 println!("| {n} | {} | {} | {ratio} |", fmt(*v), other.join(" | "));
             }
-            println!("\n| ratio (one run) | measured | budget | |\n|---|---:|---:|---|");
+            println!(
+                "\n| ratio (one run, fastest samples) | measured | budget | |\n|---|---:|---:|---|"
+            );
             line(
                 "vector ISMC update: fitted cost exponent over N = 2…32",
                 fit(&cols[0]),
