@@ -85,6 +85,9 @@ fn main() {
             .filter(|(_, n)| *n > 0.0)
             .map(|(t, n)| t / n)
             .fold(f64::INFINITY, f64::min);
+        if !fastest.is_finite() {
+            eprintln!("note: no samples for `{id}` (sample.json): its mean stands in");
+        }
         res.insert(
             id,
             (

@@ -51,8 +51,9 @@
 //! Q(0) = 0, so the applied input is the same, bit for bit, as quantizing before the queue. The
 //! order matters for time only: the value that leaves the queue was computed `delay` periods
 //! ago, so with a delay its quantization waits for nothing, while the input computed now goes
-//! into the queue without the DAC's chain of dependent operations (about 25 cycles: multiply,
-//! round, convert, multiply, clamp) between the law and the next tick.
+//! into the queue without the DAC's chain of dependent operations (a multiply, the rounding,
+//! two conversions, a multiply and the clamp, each waiting for the one before) between the law
+//! and the next tick.
 //!
 //! # Cost
 //! Each combination of the models that are on (encoders, noise, estimator; DAC, delay of 0, 1
@@ -397,14 +398,15 @@ fn filter_step(st: &mut [f64; 2], y: f64, a: f64, b: f64) -> f64 {
     st[1]
 }
 
-/// v, or 0 if v is subnormal (|v| < 2.2e-308, `f64::MIN_POSITIVE`). An estimator's state on a
-/// reading that does not change decays geometrically: the filter's v by a per tick (0.997 at
-/// 1e-5 s, so within 2.3 s of a constant count), the differentiator's η and v on a reading of
-/// 0. Without the flush it would pass through the subnormal range, where x86 processors take
-/// a microcode assist of about 100 cycles per operation on such an operand: +12 % of time on
-/// 20 s of the 1 kHz rig's models at 1e-5 s (docs/PERFORMANCE.md). A value below 2.2e-308 rad
-/// or rad/s moves no measured or applied quantity (the law adds it to values of ordinary size,
-/// which absorb it), so every shipped run is bit-identical with and without the flush.
+/// v, or 0 if v is subnormal (|v| < 2.2e-308, `f64::MIN_POSITIVE`). On a reading that does
+/// not change, the filter's v decays geometrically to 0, by a per tick (0.997 at 1e-5 s: it
+/// turns subnormal after about 225 000 ticks of one count), and so do the differentiator's η
+/// and v on a reading of 0. Without the flush they would pass through the subnormal range,
+/// where x86 processors handle each operation on such an operand by a slow microcode assist:
+/// 20 s of the 1 kHz rig's models at 1e-5 s took 12 % longer (docs/PERFORMANCE.md). The flush
+/// changes the law's velocity inputs only from a subnormal value to 0. The law adds them to
+/// values of ordinary size, which absorb them, so no applied or recorded value moves: every
+/// shipped run is bit-identical with and without the flush (checked, docs/PERFORMANCE.md).
 #[inline(always)]
 fn normal_or_zero(v: f64) -> f64 {
     if v.abs() < f64::MIN_POSITIVE {
@@ -908,7 +910,7 @@ mod tests {
     /// 1 kHz with its default gains (both poles 0.5 and 0.69).
     #[test]
     fn estimator_states_decay_to_zero_without_subnormals() {
-        let normal_or_zero = |v: f64| v == 0.0 || v.abs() >= f64::MIN_POSITIVE;
+        let is_normal_or_zero = |v: f64| v == 0.0 || v.abs() >= f64::MIN_POSITIVE;
         let d = std::f64::consts::TAU / 4096.0;
         let (t, wc) = (1e-5, std::f64::consts::TAU * 50.0);
         let (a, b) = ((2.0 - wc * t) / (2.0 + wc * t), 2.0 * wc / (2.0 + wc * t));
@@ -920,7 +922,7 @@ mod tests {
             let v = filter_step(&mut st, y, a, b);
             rv = a * rv + b * (y - ry);
             ry = y;
-            assert!(normal_or_zero(v), "tick {k}: v = {v:e}");
+            assert!(is_normal_or_zero(v), "tick {k}: v = {v:e}");
             if rv != 0.0 && rv.abs() < f64::MIN_POSITIVE {
                 flushed_at.get_or_insert(k);
             } else if flushed_at.is_none() {
@@ -942,7 +944,7 @@ mod tests {
             re += p[2] * at;
             rv += p[3] * (p[0] * at - rv);
             assert!(
-                normal_or_zero(st[0]) && normal_or_zero(v),
+                is_normal_or_zero(st[0]) && is_normal_or_zero(v),
                 "tick {k}: {st:?}"
             );
             if re.abs() >= f64::MIN_POSITIVE && rv.abs() >= f64::MIN_POSITIVE {
