@@ -482,7 +482,17 @@ pub fn summary_table(rows: &[SummaryRow]) -> String {
         rows.first().map_or(1.0, |r| r.metrics.config.alpha_after)
     );
     s.push_str("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---|\n");
-    let opt = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.3}"));
+    // A ratio of a run that escaped can reach 1e300: scientific notation from 1e6 on, where
+    // three decimals would print hundreds of digits.
+    let opt = |v: Option<f64>| {
+        v.map_or("–".to_string(), |v| {
+            if v.abs() < 1e6 {
+                format!("{v:.3}")
+            } else {
+                format!("{v:.3e}")
+            }
+        })
+    };
     let opt4 = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.4}"));
     for r in rows {
         let m = &r.metrics;
@@ -514,6 +524,35 @@ pub fn summary_table(rows: &[SummaryRow]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The summary writes an exploded s ratio (an escaped run's 6.75e306) in scientific
+    /// notation, an ordinary one with three decimals, and a missing one as a dash.
+    #[test]
+    fn summary_ratios_stay_short() {
+        let m = |r: Option<f64>| {
+            let mut m = crate::metrics::MetricsAcc::new(Default::default(), true).finish();
+            m.max_abs_s1_ratio = r;
+            m.max_abs_s2_ratio = Some(0.25);
+            m
+        };
+        for (r, want) in [
+            (Some(6.75e306), "6.750e306"),
+            (Some(0.5), "0.500"),
+            (None, "–"),
+        ] {
+            let t = summary_table(&[SummaryRow {
+                scenario: "x".into(),
+                plant: "analytic".into(),
+                controller: "lqr".into(),
+                metrics: m(r),
+                status: "ok".into(),
+            }]);
+            let row = t.lines().nth(2).unwrap();
+            let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+            assert_eq!(cells[10], want, "{row}");
+            assert_eq!(cells[11], "0.250", "{row}");
+        }
+    }
 
     /// Every number written parses back to the same f64, in either notation.
     #[test]
