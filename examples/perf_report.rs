@@ -25,6 +25,10 @@ use std::path::{Path, PathBuf};
 
 use flexarm::scenario::{PlantKind, Scenario};
 
+/// The head of each budget table.
+const RATIO_HEADER: &str =
+    "\n| ratio (one run, fastest samples) | measured | budget | |\n|---|---:|---:|---|";
+
 /// Ticks in one simulated second at the paper's period (1e-5 s).
 const TICKS_PER_S: f64 = 1e5;
 
@@ -128,7 +132,7 @@ fn main() {
         }
         None => println!("| {what} | – | | not measured |"),
     };
-    println!("\n| ratio (one run, fastest samples) | measured | budget | |\n|---|---:|---:|---|");
+    println!("{RATIO_HEADER}");
     let plant_a = get("plant_step/analytic_rk4/0.00001");
     let tick = |c: &str| get(&format!("closed_loop/analytic_{c}/1s")).map(|v| v / TICKS_PER_S);
     line(
@@ -239,9 +243,7 @@ fn main() {
             let sxx: f64 = p.iter().map(|q| (q.0 - mx).powi(2)).sum();
             (p.len() >= 2).then(|| sxy / sxx)
         };
-        println!(
-            "\n| ratio (one run, fastest samples) | measured | budget | |\n|---|---:|---:|---|"
-        );
+        println!("{RATIO_HEADER}");
         line(
             "analytic chain: fitted cost exponent over N = 2…32",
             fit(&ac),
@@ -299,9 +301,7 @@ fn main() {
                     .map_or("–".into(), |p| format!("{:.2}", v / p.1));
                 println!("| {n} | {} | {} | {ratio} |", fmt(*v), other.join(" | "));
             }
-            println!(
-                "\n| ratio (one run, fastest samples) | measured | budget | |\n|---|---:|---:|---|"
-            );
+            println!("{RATIO_HEADER}");
             line(
                 "vector ISMC update: fitted cost exponent over N = 2…32",
                 fit(&cols[0]),

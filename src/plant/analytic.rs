@@ -409,10 +409,11 @@ mod tests {
     /// `rk4_step` on [`AnalyticPlant::frictionless`], an independent evaluation) over 2000 seeded
     /// random states, voltages and TL stage values at h = 1e-5, 1e-4 and 1e-3 s, with the rest
     /// angle α0 and the flex damping ≠ 0 so the constant term and every entry of A are
-    /// exercised. Both round the same exact polynomial differently: each step's result may differ by an ulp of x⁺ plus a few ulp of the
-    /// increment's terms, whose scale is h·Σ|k| (the stage rates); 2ε|x⁺| + 64ε h Σ|k| holds
-    /// that with room, while a wrong coefficient (one term of the polynomial missing) would be
-    /// off by (h|λ|)ⁿ|x|/n! ≥ 1e-12 relative at h = 1e-3 s.
+    /// exercised. Both round the same exact polynomial differently: each step's result may
+    /// differ by an ulp of x⁺ plus a few ulp of the increment's terms, whose scale is h·Σ|k|
+    /// (the stage rates); 2ε|x⁺| + 64ε h Σ|k| holds that with room, while a wrong coefficient
+    /// (one term of the polynomial missing) would be off by (h|λ|)ⁿ|x|/n! ≥ 1e-12 relative at
+    /// h = 1e-3 s.
     #[test]
     fn affine_map_is_the_stage_by_stage_rk4() {
         let c = with_rest_and_damping(0.013, 3.0, 5.0);

@@ -709,8 +709,9 @@ mod tests {
     /// 1 − ko γo T/(1 + (γo so)²) = 0.93 a tick there, to e^-1300). v is within 1e-9 of w and
     /// so within 1e-9 of its value, relative (the recursion's round-off, ~1e-16 relative a
     /// tick, is damped, not accumulated); the linear law's so = w/(ko γo) = 0.12 rad would miss
-    /// the nonlinear case's 0.257 rad by half. Past the limit (w = 100 > ko π/2 = 78.5) so grows without bound and v stays
-    /// below ko π/2, within 0.1 %: the rate the estimator cannot follow.
+    /// the nonlinear case's 0.257 rad by half. Past the limit (w = 100 > ko π/2 = 78.5) so
+    /// grows without bound and v stays below ko π/2, within 0.1 %: the rate the estimator
+    /// cannot follow.
     #[test]
     fn smd_steady_state_on_a_ramp_is_exact() {
         let (g, t) = (SmdGains::default(), 1e-3);
@@ -873,6 +874,7 @@ mod tests {
                     dac_bits: 12,
                     dac_range: ranges.clone(),
                 };
+                let levels = 2f64.powi(cfg.dac_bits as i32);
                 let mut a = Actuator::new(&cfg, n);
                 let mut sent: Vec<Vec<f64>> = Vec::new();
                 for k in 0..2_000usize {
@@ -887,7 +889,7 @@ mod tests {
                         let want = match k.checked_sub(delay as usize) {
                             None => 0.0,
                             Some(i) => {
-                                let step = 2.0 * ranges[j] / 4096.0;
+                                let step = 2.0 * ranges[j] / levels;
                                 quantize(sent[i][j], step).clamp(-ranges[j], ranges[j])
                             }
                         };
