@@ -11,7 +11,8 @@
 //! which tracks on those measurements: the models' cost per tick is the ratio of each pair;
 //! `analytic_sampled_lqr_sensors_noiseless` leaves the noise out (its cost is the Gaussian
 //! draws), and `analytic_sampled_lqr_sensors_smd` estimates the velocities by the paper's SMD
-//! instead of the filter (noiseless; its cost is two `atan` per stage and tick).
+//! instead of the filter (noiseless; its cost is two `atan` per stage and tick, computed a tick
+//! ahead while the counts hold).
 //! `stiff_as_printed/<sine|square>/20s` times a whole 20 s run of the paper's loop as printed
 //! with the stiff integrator (`scenarios/paper_*_raw_stiff.toml`; budget: under a minute).
 

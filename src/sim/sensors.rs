@@ -60,6 +60,14 @@
 //! or more periods) and of one stage or many has its own kernel, chosen once when the model is
 //! made and called through a function pointer: a tick runs no test of a model that is off and,
 //! on the SRV02, no per-stage loop or indexing of a variable length.
+//!
+//! The differentiator on encoder counts without noise computes, at the end of each tick, the
+//! atan the next tick needs if its count holds (its argument is then known: the same count and
+//! the η just updated), and on that tick takes it instead of computing it: the same value, so
+//! the same estimates bit for bit, with the two library calls off the path from the
+//! measurement to the law's input. At 1e-5 s the counts hold on nearly every tick (on the
+//! paper's sine under LQR, 251 new counts in 200 000 measurements); with noise the measurement
+//! never repeats and the differentiator computes its atan when the sample arrives.
 
 use serde::{Deserialize, Serialize};
 
@@ -241,6 +249,9 @@ const HALF_BELOW: f64 = 0.499_999_999_999_999_94;
 const EXACT: u8 = 0;
 const FILTERED: u8 = 1;
 const SMD: u8 = 2;
+/// The differentiator on encoder counts without noise, with the held count's atan computed a
+/// tick ahead ([`smd_step_held`]).
+const SMD_HELD: u8 = 3;
 
 /// A measurement kernel: [`Sensors::measure`] for one combination of the models.
 type MeasureKernel = fn(&mut Sensors, u64, &[f64], &mut [f64]);
@@ -266,6 +277,9 @@ pub struct Sensors {
     /// Per stage, the estimator's state [p, v] on θm and on αm (p: the last measurement for
     /// the filter, η for the differentiator; v: the estimate).
     state: Vec<[[f64; 2]; 2]>,
+    /// Per stage, on θm and on αm, the differentiator's last measurement y and
+    /// atan(γo (y − η)) with the η it left ([`smd_step_held`]; empty unless its kernel runs).
+    held: Vec<[[f64; 2]; 2]>,
 }
 
 impl Sensors {
@@ -298,6 +312,14 @@ impl Sensors {
                 period / cfg.smd.tau,
             ],
             state: vec![[[0.0; 2]; 2]; n],
+            held: vec![
+                [[0.0; 2]; 2];
+                if held_counts(step > 0.0, noisy, cfg.velocity) {
+                    n
+                } else {
+                    0
+                }
+            ],
         }
     }
 
@@ -313,6 +335,9 @@ impl Sensors {
             match v {
                 VelocityEstimate::Exact => Sensors::kernel::<S, Q, N, EXACT, false>,
                 VelocityEstimate::Filtered => Sensors::kernel::<S, Q, N, FILTERED, true>,
+                VelocityEstimate::Smd if held_counts(Q, N, v) => {
+                    Sensors::kernel::<S, Q, N, SMD_HELD, true>
+                }
                 VelocityEstimate::Smd => Sensors::kernel::<S, Q, N, SMD, true>,
             }
         }
@@ -341,6 +366,7 @@ impl Sensors {
         let n = if S > 0 { S } else { self.state.len() };
         let (x, xm, state) = (&x[..4 * n], &mut xm[..4 * n], &mut self.state[..n]);
         let noise = &mut self.noise[..if N { n } else { 0 }];
+        let held = &mut self.held[..if E == SMD_HELD { n } else { 0 }];
         for j in 0..n {
             let (th, al) = (x[4 * j + 2], x[4 * j] - x[4 * j + 2]);
             let (mut mt, mut ma) = if Q {
@@ -363,11 +389,19 @@ impl Sensors {
             } else if FIRST {
                 // A rig starts at rest: v_0 = 0, the filter's last value and η at y_0.
                 *st = [[mt, 0.0], [ma, 0.0]];
+                if E == SMD_HELD {
+                    held[j] = [[mt, 0.0], [ma, 0.0]];
+                }
                 (0.0, 0.0)
             } else if E == FILTERED {
                 (
                     filter_step(&mut st[0], mt, self.a, self.b),
                     filter_step(&mut st[1], ma, self.a, self.b),
+                )
+            } else if E == SMD_HELD {
+                (
+                    smd_step_held(&mut st[0], &mut held[j][0], mt, self.smd),
+                    smd_step_held(&mut st[1], &mut held[j][1], ma, self.smd),
                 )
             } else {
                 (
@@ -380,6 +414,16 @@ impl Sensors {
             out[1] = wt + wa;
             out[2] = mt;
             out[3] = wt;
+        }
+        if E == SMD_HELD {
+            // The next tick's atan if its counts are these: computed once the estimates are
+            // out, so that it overlaps the law and the plant instead of waiting for them.
+            let gamma = self.smd[1];
+            for (h, st) in held.iter_mut().zip(state.iter()) {
+                for (h, st) in h.iter_mut().zip(st) {
+                    h[1] = smd_atan(gamma * (h[0] - st[0]));
+                }
+            }
         }
         if FIRST {
             // The first tick started the estimator; from now on the kernel without that test.
@@ -422,11 +466,71 @@ fn normal_or_zero(v: f64) -> f64 {
 /// out of the subnormal range ([`normal_or_zero`]); returns v.
 #[inline(always)]
 fn smd_step(st: &mut [f64; 2], y: f64, g: [f64; 4]) -> f64 {
-    let [ko, gamma, ko_t, t_tau] = g;
-    let at = (gamma * (y - st[0])).atan();
+    let at = smd_atan(g[1] * (y - st[0]));
+    smd_update(st, at, g)
+}
+
+/// The differentiator's state update given φ/ko = atan(γo so) (`at`, rad): η += ko T at,
+/// v += (T/τo)(ko at − v), each kept out of the subnormal range; returns v.
+#[inline(always)]
+fn smd_update(st: &mut [f64; 2], at: f64, g: [f64; 4]) -> f64 {
+    let [ko, _, ko_t, t_tau] = g;
     st[0] = normal_or_zero(st[0] + ko_t * at);
     st[1] = normal_or_zero(st[1] + t_tau * (ko * at - st[1]));
     st[1]
+}
+
+/// Whether the differentiator runs with [`smd_step_held`]: on encoder counts without noise,
+/// where a measurement repeats exactly while its count holds. With noise (or exact angles) it
+/// never repeats, and computing the held count's atan would only add one per tick.
+fn held_counts(q: bool, noisy: bool, v: VelocityEstimate) -> bool {
+    q && !noisy && v == VelocityEstimate::Smd
+}
+
+/// The differentiator's atan(x) (x = γo so, dimensionless; rad) on a new count: out of line
+/// and marked cold, so that the registers its call clobbers are saved on this rare path only,
+/// not on every tick that takes the held value.
+#[cold]
+#[inline(never)]
+fn atan_new_count(x: f64) -> f64 {
+    smd_atan(x)
+}
+
+/// 2⁻²⁷: below it atan(x) = x, correctly rounded ([`smd_atan`]).
+const ATAN_IS_X_BELOW: f64 = 7.450_580_596_923_828e-9;
+
+/// atan(x), rad, of the differentiator's γo so (dimensionless): `f64::atan`, the C library's,
+/// bit for bit, with |x| < 2⁻²⁷ answered here as x. That answer is atan(x) correctly rounded:
+/// atan(x) = x − x³/3 + …, and x³/3 is below a quarter of an ulp of x there (x²/3 < 2⁻⁵⁵·⁶),
+/// so x is the nearest double, which is what the library returns too (tested, subnormals and
+/// ±0 included). On the flex angle α the measurement mostly holds at 0 counts while η decays
+/// to it, so 38 % of the calls on the paper's sine under LQR are such arguments (or exactly
+/// 0), and each would otherwise be a call into the library.
+#[inline(always)]
+fn smd_atan(x: f64) -> f64 {
+    if x.abs() < ATAN_IS_X_BELOW {
+        x
+    } else {
+        x.atan()
+    }
+}
+
+/// [`smd_step`], bit for bit, with atan(γo (y − η)) taken from `held` = [y_{k−1},
+/// atan(γo (y_{k−1} − η_{k−1}))] when y has the bits of y_{k−1}: the same expression on the
+/// same operands (η_{k−1} is the state this step starts from), computed by the kernel at the
+/// end of the previous tick ([`Sensors::measure`]). While an encoder's count holds (at 1e-5 s,
+/// most ticks: a count of a 4096-count encoder is 1.5 mrad, 9 ticks at the SRV02's fastest
+/// 17 rad/s) the atan is then off the path from the measurement to the law's input; on a new
+/// count it is computed here. Updates `held[0]` to y; the kernel then refreshes `held[1]`.
+#[inline(always)]
+fn smd_step_held(st: &mut [f64; 2], held: &mut [f64; 2], y: f64, g: [f64; 4]) -> f64 {
+    let at = if y.to_bits() == held[0].to_bits() {
+        held[1]
+    } else {
+        atan_new_count(g[1] * (y - st[0]))
+    };
+    held[0] = y;
+    smd_update(st, at, g)
 }
 
 /// The delay as the actuator kernels' compile-time parameter `D`.
@@ -954,5 +1058,102 @@ mod tests {
             }
         }
         assert_eq!(st, [0.0, 0.0]);
+    }
+
+    /// The held-count kernel (encoder counts, no noise) gives the direct differentiator's
+    /// estimates bit for bit: the reference quantizes each angle with [`quantize`] and runs
+    /// [`smd_step`] on it, computing every atan afresh. The angles mix what the memo must get
+    /// right: held counts (the atan from the tick before, with the η that tick left), steps of
+    /// one count and jumps of many in both directions, and α held at 0 counts while η decays
+    /// through the arguments below 2⁻²⁷ to exactly 0. One stage and three (the fixed-size and
+    /// the general kernel), at 1e-5 s and at 1 kHz. A stale atan (computed before η's update,
+    /// or kept over a new count) moves v in these runs; both kinds of tick are checked to
+    /// occur.
+    #[test]
+    fn held_count_differentiator_is_the_direct_one_bit_for_bit() {
+        let d = std::f64::consts::TAU / 4096.0;
+        for (n, t) in [(1usize, 1e-5), (3, 1e-5), (1, 1e-3)] {
+            let cfg = SensorConfig {
+                encoder_counts: 4096,
+                ..smd(SmdGains::default())
+            };
+            let g = cfg.smd;
+            let p = [g.ko, g.gamma, g.ko * t, t / g.tau];
+            let mut s = Sensors::new(cfg, n, t);
+            assert_eq!(s.held.len(), n, "the held-count kernel runs");
+            let mut re = vec![[[0.0f64; 2]; 2]; n];
+            let (mut x, mut xm) = (vec![0.0; 4 * n], vec![0.0; 4 * n]);
+            let mut last = vec![[f64::NAN; 2]; n];
+            let (mut holds, mut news) = (0, 0);
+            for k in 0..60_000u64 {
+                let tk = k as f64 * 1e-4;
+                for j in 0..n {
+                    // θ: a slow sine with a fast 7-count jump every 0.5 s of tk; α: a small
+                    // oscillation, 0 counts for most of it, leaving 0 only in its peaks.
+                    let jump = if (k / 5_000) % 2 == 1 { 7.0 * d } else { 0.0 };
+                    let th = 0.3 * (1.3 * tk + j as f64).sin() + jump;
+                    let al = 1.2 * d * (0.7 * tk).sin().powi(9);
+                    x[4 * j..4 * j + 4].copy_from_slice(&[th + al, 0.0, th, 0.0]);
+                }
+                s.measure(k, &x, &mut xm);
+                for j in 0..n {
+                    let (th, al) = (x[4 * j + 2], x[4 * j] - x[4 * j + 2]);
+                    let y = [quantize(th, d), quantize(al, d)];
+                    let mut v = [0.0; 2];
+                    for c in 0..2 {
+                        if k == 0 {
+                            re[j][c] = [y[c], 0.0];
+                        } else {
+                            v[c] = smd_step(&mut re[j][c], y[c], p);
+                            if y[c] == last[j][c] {
+                                holds += 1;
+                            } else {
+                                news += 1;
+                            }
+                        }
+                        last[j][c] = y[c];
+                    }
+                    let want = [y[0] + y[1], v[0] + v[1], y[0], v[0]];
+                    let got = &xm[4 * j..4 * j + 4];
+                    assert!(
+                        got.iter()
+                            .zip(&want)
+                            .all(|(a, b)| a.to_bits() == b.to_bits()),
+                        "n = {n}, T = {t}, tick {k}, stage {j}: {got:?} ≠ {want:?}"
+                    );
+                }
+            }
+            assert!(holds > 10 * news && news > 100, "{holds} held, {news} new");
+        }
+    }
+
+    /// [`smd_atan`] is the C library's atan bit for bit where it answers x itself: 10⁶
+    /// arguments log-uniform over the whole range below 2⁻²⁷ (subnormals included) with both
+    /// signs, ±0, and the boundary's neighbours. Where x − x³/3 is a different double
+    /// (from about 2⁻²⁶ up) the shortcut would be wrong, so a larger bound fails this.
+    #[test]
+    fn smd_atan_is_the_c_librarys_atan() {
+        let mut g = crate::numerics::rng::SplitMix64::stream(27, 0, 0);
+        let b = ATAN_IS_X_BELOW;
+        assert_eq!(b, 2f64.powi(-27));
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            b,
+            b.next_down(),
+            b.next_up(),
+            5e-324,
+            f64::MIN_POSITIVE,
+        ];
+        for _ in 0..1_000_000 {
+            let x = 2f64.powf(-1074.0 + 1047.0 * g.uniform());
+            xs.push(if g.uniform() < 0.5 { -x } else { x });
+        }
+        for x in xs.iter().flat_map(|&x| [x, -x]) {
+            assert_eq!(smd_atan(x).to_bits(), x.atan().to_bits(), "atan({x:e})");
+        }
+        // Above the bound the shortcut would not be the library's answer.
+        let x = 2f64.powi(-25) * 1.1;
+        assert_ne!(x.atan(), x, "atan({x:e}) rounds below x");
     }
 }
