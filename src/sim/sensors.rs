@@ -277,8 +277,8 @@ pub struct Sensors {
     /// Per stage, the estimator's state [p, v] on θm and on αm (p: the last measurement for
     /// the filter, η for the differentiator; v: the estimate).
     state: Vec<[[f64; 2]; 2]>,
-    /// Per stage, on θm and on αm, the differentiator's last measurement y and
-    /// atan(γo (y − η)) with the η it left ([`smd_step_held`]; empty unless its kernel runs).
+    /// Per stage, on θm and on αm, the differentiator's last measurement y (rad) and
+    /// atan(γo (y − η)) (rad) with the η it left ([`smd_step_held`]; empty unless its kernel runs).
     held: Vec<[[f64; 2]; 2]>,
 }
 
@@ -470,8 +470,9 @@ fn smd_step(st: &mut [f64; 2], y: f64, g: [f64; 4]) -> f64 {
     smd_update(st, at, g)
 }
 
-/// The differentiator's state update given φ/ko = atan(γo so) (`at`, rad): η += ko T at,
-/// v += (T/τo)(ko at − v), each kept out of the subnormal range; returns v.
+/// The differentiator's state update (the paper's Eq. 46, forward Euler at the period T; module
+/// doc) given φ/ko = atan(γo so) (`at`, rad) and `g` as in [`smd_step`]: η (rad) += ko T at,
+/// v (rad/s) += (T/τo)(ko at − v), each kept out of the subnormal range; returns v.
 #[inline(always)]
 fn smd_update(st: &mut [f64; 2], at: f64, g: [f64; 4]) -> f64 {
     let [ko, _, ko_t, t_tau] = g;
@@ -481,8 +482,8 @@ fn smd_update(st: &mut [f64; 2], at: f64, g: [f64; 4]) -> f64 {
 }
 
 /// Whether the differentiator runs with [`smd_step_held`]: on encoder counts without noise,
-/// where a measurement repeats exactly while its count holds. With noise (or exact angles) it
-/// never repeats, and computing the held count's atan would only add one per tick.
+/// where a measurement repeats exactly while its count holds. With noise it never repeats, and
+/// exact angles repeat only at rest: computing the held count's atan would add one per tick.
 fn held_counts(q: bool, noisy: bool, v: VelocityEstimate) -> bool {
     q && !noisy && v == VelocityEstimate::Smd
 }
@@ -501,8 +502,9 @@ const ATAN_IS_X_BELOW: f64 = 7.450_580_596_923_828e-9;
 
 /// atan(x), rad, of the differentiator's γo so (dimensionless): `f64::atan`, the C library's,
 /// bit for bit, with |x| < 2⁻²⁷ answered here as x. That answer is atan(x) correctly rounded:
-/// atan(x) = x − x³/3 + …, and x³/3 is below a quarter of an ulp of x there (x²/3 < 2⁻⁵⁵·⁶),
-/// so x is the nearest double, which is what the library returns too (tested, subnormals and
+/// atan(x) = x − x³/3 + …, and x³/3 is below a quarter of an ulp of x there (x²/3 < 2⁻⁵⁴/3 <
+/// 2⁻⁵⁵, a quarter ulp being at least 2⁻⁵⁵ |x|), so x is the nearest double, also for x a power
+/// of two, whose spacing below is half an ulp, which is what the library returns too (tested, subnormals and
 /// ±0 included). On the flex angle α the measurement mostly holds at 0 counts while η decays
 /// to it, so 38 % of the calls on the paper's sine under LQR are such arguments (or exactly
 /// 0), and each would otherwise be a call into the library.
@@ -515,8 +517,9 @@ fn smd_atan(x: f64) -> f64 {
     }
 }
 
-/// [`smd_step`], bit for bit, with atan(γo (y − η)) taken from `held` = [y_{k−1},
-/// atan(γo (y_{k−1} − η_{k−1}))] when y has the bits of y_{k−1}: the same expression on the
+/// [`smd_step`] (the paper's Eq. 46, forward Euler) on the measured angle y (rad), bit for bit,
+/// with atan(γo (y − η)) taken from `held` = [y_{k−1} (rad), atan(γo (y_{k−1} − η_{k−1}))
+/// (rad)] when y has the bits of y_{k−1}: the same expression on the
 /// same operands (η_{k−1} is the state this step starts from), computed by the kernel at the
 /// end of the previous tick ([`Sensors::measure`]). While an encoder's count holds (at 1e-5 s,
 /// most ticks: a count of a 4096-count encoder is 1.5 mrad, 9 ticks at the SRV02's fastest
@@ -1065,10 +1068,11 @@ mod tests {
     /// [`smd_step`] on it, computing every atan afresh. The angles mix what the memo must get
     /// right: held counts (the atan from the tick before, with the η that tick left), steps of
     /// one count and jumps of many in both directions, and α held at 0 counts while η decays
-    /// through the arguments below 2⁻²⁷ to exactly 0. One stage and three (the fixed-size and
-    /// the general kernel), at 1e-5 s and at 1 kHz. A stale atan (computed before η's update,
-    /// or kept over a new count) moves v in these runs; both kinds of tick are checked to
-    /// occur.
+    /// through the arguments below 2⁻²⁷ (at 1 kHz, pole 0.5, on to exactly 0 through the
+    /// flush). One stage and three (the fixed-size and the general kernel), at 1e-5 s and at
+    /// 1 kHz. A stale atan (computed before η's update, or kept over a new count) moves v in
+    /// these runs; both kinds of tick are checked to occur, and the kernel's own record of the
+    /// last measurement to be each tick's y (so the held kernel is the one that ran).
     #[test]
     fn held_count_differentiator_is_the_direct_one_bit_for_bit() {
         let d = std::f64::consts::TAU / 4096.0;
@@ -1113,6 +1117,9 @@ mod tests {
                         }
                         last[j][c] = y[c];
                     }
+                    for c in 0..2 {
+                        assert_eq!(s.held[j][c][0].to_bits(), y[c].to_bits(), "tick {k}");
+                    }
                     let want = [y[0] + y[1], v[0] + v[1], y[0], v[0]];
                     let got = &xm[4 * j..4 * j + 4];
                     assert!(
@@ -1127,10 +1134,10 @@ mod tests {
         }
     }
 
-    /// [`smd_atan`] is the C library's atan bit for bit where it answers x itself: 10⁶
-    /// arguments log-uniform over the whole range below 2⁻²⁷ (subnormals included) with both
-    /// signs, ±0, and the boundary's neighbours. Where x − x³/3 is a different double
-    /// (from about 2⁻²⁶ up) the shortcut would be wrong, so a larger bound fails this.
+    /// [`smd_atan`] is the C library's atan bit for bit: 10⁶ arguments log-uniform from the
+    /// smallest subnormal to 2⁻²⁴ (past the bound, where the library is called) with both
+    /// signs, the powers of two 2⁻³⁰ … 2⁻²⁴, ±0, and the bound's neighbours. atan(x) is a
+    /// different double than x from about 2⁻²⁶·¹ up, so a bound raised to there fails this.
     #[test]
     fn smd_atan_is_the_c_librarys_atan() {
         let mut g = crate::numerics::rng::SplitMix64::stream(27, 0, 0);
@@ -1145,15 +1152,13 @@ mod tests {
             5e-324,
             f64::MIN_POSITIVE,
         ];
+        xs.extend((24..=30).map(|e| 2f64.powi(-e)));
         for _ in 0..1_000_000 {
-            let x = 2f64.powf(-1074.0 + 1047.0 * g.uniform());
+            let x = 2f64.powf(-1074.0 + 1050.0 * g.uniform());
             xs.push(if g.uniform() < 0.5 { -x } else { x });
         }
         for x in xs.iter().flat_map(|&x| [x, -x]) {
             assert_eq!(smd_atan(x).to_bits(), x.atan().to_bits(), "atan({x:e})");
         }
-        // Above the bound the shortcut would not be the library's answer.
-        let x = 2f64.powi(-25) * 1.1;
-        assert_ne!(x.atan(), x, "atan({x:e}) rounds below x");
     }
 }
