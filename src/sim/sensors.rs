@@ -504,8 +504,8 @@ const ATAN_IS_X_BELOW: f64 = 7.450_580_596_923_828e-9;
 /// bit for bit, with |x| < 2⁻²⁷ answered here as x. That answer is atan(x) correctly rounded:
 /// atan(x) = x − x³/3 + …, and x³/3 is below a quarter of an ulp of x there (x²/3 < 2⁻⁵⁴/3 <
 /// 2⁻⁵⁵, a quarter ulp being at least 2⁻⁵⁵ |x|), so x is the nearest double, also for x a power
-/// of two, whose spacing below is half an ulp, which is what the library returns too (tested, subnormals and
-/// ±0 included). On the flex angle α the measurement mostly holds at 0 counts while η decays
+/// of two, whose spacing below is half an ulp. The library returns x too (tested, subnormals
+/// and ±0 included). On the flex angle α the measurement mostly holds at 0 counts while η decays
 /// to it, so 38 % of the calls on the paper's sine under LQR are such arguments (or exactly
 /// 0), and each would otherwise be a call into the library.
 #[inline(always)]
@@ -519,9 +519,9 @@ fn smd_atan(x: f64) -> f64 {
 
 /// [`smd_step`] (the paper's Eq. 46, forward Euler) on the measured angle y (rad), bit for bit,
 /// with atan(γo (y − η)) taken from `held` = [y_{k−1} (rad), atan(γo (y_{k−1} − η_{k−1}))
-/// (rad)] when y has the bits of y_{k−1}: the same expression on the
-/// same operands (η_{k−1} is the state this step starts from), computed by the kernel at the
-/// end of the previous tick ([`Sensors::measure`]). While an encoder's count holds (at 1e-5 s,
+/// (rad)] when y has the bits of y_{k−1}: the same expression on the same operands (η_{k−1}
+/// is the state this step starts from), computed by the kernel at the end of the previous
+/// tick ([`Sensors::measure`]). While an encoder's count holds (at 1e-5 s,
 /// most ticks: a count of a 4096-count encoder is 1.5 mrad, 9 ticks at the SRV02's fastest
 /// 17 rad/s) the atan is then off the path from the measurement to the law's input; on a new
 /// count it is computed here. Updates `held[0]` to y; the kernel then refreshes `held[1]`.
@@ -1153,10 +1153,7 @@ mod tests {
             f64::MIN_POSITIVE,
         ];
         xs.extend((24..=30).map(|e| 2f64.powi(-e)));
-        for _ in 0..1_000_000 {
-            let x = 2f64.powf(-1074.0 + 1050.0 * g.uniform());
-            xs.push(if g.uniform() < 0.5 { -x } else { x });
-        }
+        xs.extend((0..1_000_000).map(|_| 2f64.powf(-1074.0 + 1050.0 * g.uniform())));
         for x in xs.iter().flat_map(|&x| [x, -x]) {
             assert_eq!(smd_atan(x).to_bits(), x.atan().to_bits(), "atan({x:e})");
         }
