@@ -1,68 +1,53 @@
-//! The scenario files compiled into the binary, in one table, so that `flexarm`,
-//! `flexarm compare` and `flexarm validate` run from any folder. Each entry is keyed by its path
-//! under the project root and is byte-identical to that file (`tests/compare.rs` checks it).
+//! Every file compiled into the binary, in one table, so that `flexarm`, `flexarm compare` and
+//! `flexarm validate` run from any folder: the default and validation scenarios, the default
+//! comparison set, and the URDFs they name. Each entry is keyed by its path under the project
+//! root; the [`embed!`] macro takes each path once, so an entry's text is that file's by
+//! construction. This module holds data only: parsing is the scenario layer's
+//! (`Scenario::from_embedded`).
 
 use std::path::{Component, Path, PathBuf};
 
-use crate::error::Result;
-use crate::scenario::Scenario;
+/// `(path, include_str!(path))` for each path under the project root, written once.
+macro_rules! embed {
+    ($($path:literal),* $(,)?) => {
+        &[$(($path, include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/", $path)))),*]
+    };
+}
 
 /// (path under the project root, text) of every embedded scenario file.
-pub const SCENARIOS: &[(&str, &str)] = &[
-    (
-        "scenarios/paper_sine.toml",
-        include_str!("../scenarios/paper_sine.toml"),
-    ),
-    (
-        "scenarios/paper_sine_ks0.8.toml",
-        include_str!("../scenarios/paper_sine_ks0.8.toml"),
-    ),
-    (
-        "scenarios/paper_sine_ks1.2.toml",
-        include_str!("../scenarios/paper_sine_ks1.2.toml"),
-    ),
-    (
-        "scenarios/paper_square.toml",
-        include_str!("../scenarios/paper_square.toml"),
-    ),
-    (
-        "scenarios/paper_square_ks0.8.toml",
-        include_str!("../scenarios/paper_square_ks0.8.toml"),
-    ),
-    (
-        "scenarios/paper_square_ks1.2.toml",
-        include_str!("../scenarios/paper_square_ks1.2.toml"),
-    ),
-    (
-        "scenarios/openloop_sine.toml",
-        include_str!("../scenarios/openloop_sine.toml"),
-    ),
-    (
-        "scenarios/openloop_sine_tl.toml",
-        include_str!("../scenarios/openloop_sine_tl.toml"),
-    ),
-    (
-        "scenarios/nlink/openloop_2dsfl.toml",
-        include_str!("../scenarios/nlink/openloop_2dsfl.toml"),
-    ),
-    (
-        "scenarios/nlink/openloop_chain4_vertical.toml",
-        include_str!("../scenarios/nlink/openloop_chain4_vertical.toml"),
-    ),
+pub const SCENARIOS: &[(&str, &str)] = embed![
+    "scenarios/paper_sine.toml",
+    "scenarios/paper_sine_ks0.8.toml",
+    "scenarios/paper_sine_ks1.2.toml",
+    "scenarios/paper_square.toml",
+    "scenarios/paper_square_ks0.8.toml",
+    "scenarios/paper_square_ks1.2.toml",
+    "scenarios/openloop_sine.toml",
+    "scenarios/openloop_sine_tl.toml",
+    "scenarios/nlink/openloop_2dsfl.toml",
+    "scenarios/nlink/openloop_chain4_vertical.toml",
 ];
 
+/// The SRV02 + rotary flexible joint URDF (the built-in arm, `plant.urdf = "builtin"`) and the
+/// name it is reported under in errors and resolved scenarios.
+pub const SRV02_URDF_NAME: &str = "urdf/srv02_rotflex.urdf";
+/// The text of [`SRV02_URDF_NAME`].
+pub const SRV02_URDF: &str = include_str!(concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/urdf/srv02_rotflex.urdf"
+));
+
 /// (path under the project root, text) of every embedded URDF besides the built-in SRV02
-/// (`crate::model::SRV02_URDF`): the arms the embedded scenarios name.
-pub const URDFS: &[(&str, &str)] = &[
-    (
-        "urdf/quanser_2dsfl.urdf",
-        include_str!("../urdf/quanser_2dsfl.urdf"),
-    ),
-    (
-        "urdf/chain4_vertical.urdf",
-        include_str!("../urdf/chain4_vertical.urdf"),
-    ),
-];
+/// ([`SRV02_URDF`]): the arms the embedded scenarios name.
+pub const URDFS: &[(&str, &str)] = embed!["urdf/quanser_2dsfl.urdf", "urdf/chain4_vertical.urdf"];
+
+/// The default comparison set (`flexarm compare` with no set file) and its path.
+pub const DEFAULT_SET_SOURCE: &str = "scenarios/compare/compare_paper.toml";
+/// The text of [`DEFAULT_SET_SOURCE`].
+pub const DEFAULT_SET: &str = include_str!(concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/scenarios/compare/compare_paper.toml"
+));
 
 /// `path` with its `.` and `..` components folded lexically
 /// (`scenarios/compare/../paper_sine.toml` → `scenarios/paper_sine.toml`).
@@ -104,22 +89,13 @@ pub fn urdf(path: impl AsRef<Path>) -> Option<(String, &'static str)> {
     lookup(URDFS, &p).map(|t| (p.display().to_string(), t))
 }
 
-/// Parses and resolves embedded scenario `text` as the file `source` (the name errors and the
-/// resolved copy carry): relative paths in it resolve against the folder of `source` (a
-/// `plant.urdf` that is not on disk there falls back to [`URDFS`]), and its default name is the
-/// stem of `source`.
-pub fn parse(source: &str, text: &str) -> Result<Scenario> {
-    let dir = Path::new(source).parent().unwrap_or(Path::new("scenarios"));
-    Scenario::from_str(text, source, dir, &crate::text::file_stem(source))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// Paths with `..` find the same file; unknown paths find nothing; every entry parses.
+    /// Paths with `..` find the same file; unknown paths find nothing.
     #[test]
-    fn lookup_folds_parent_components_and_every_entry_parses() {
+    fn lookup_folds_parent_components() {
         assert_eq!(
             text("scenarios/compare/../paper_sine.toml"),
             text("scenarios/paper_sine.toml")
@@ -127,8 +103,9 @@ mod tests {
         assert!(text("scenarios/paper_sine.toml").is_some());
         assert!(text("scenarios/nope.toml").is_none());
         assert!(text("../scenarios/paper_sine.toml").is_none());
-        for (p, t) in SCENARIOS {
-            parse(p, t).unwrap_or_else(|e| panic!("{p}: {e}"));
-        }
+        assert_eq!(
+            urdf("scenarios/../urdf/quanser_2dsfl.urdf").map(|(p, _)| p),
+            Some("urdf/quanser_2dsfl.urdf".to_string())
+        );
     }
 }

@@ -66,26 +66,6 @@ fn every_shipped_scenario_runs() {
     }
 }
 
-/// The embedded defaults are byte-identical to the files in `scenarios/` (so `cargo run`
-/// and `flexarm run scenarios/paper_*.toml` are the same experiment).
-#[test]
-fn embedded_scenarios_match_files() {
-    for (name, text) in flexarm::embedded::SCENARIOS
-        .iter()
-        .chain(flexarm::embedded::URDFS)
-    {
-        assert_eq!(
-            std::fs::read_to_string(root().join(name)).unwrap(),
-            *text,
-            "{name}"
-        );
-    }
-    assert_eq!(
-        std::fs::read_to_string(root().join(flexarm::model::SRV02_URDF_NAME)).unwrap(),
-        flexarm::model::SRV02_URDF
-    );
-}
-
 /// Each file in `tests/bad_scenarios/` makes the real binary exit with code 2, print no panic,
 /// and name the file and the offending field (`expected.txt`: `stem|text the message must hold`).
 #[test]

@@ -183,7 +183,9 @@ mod tests {
     #[test]
     fn residual_vibration_is_the_deflection_beyond_what_the_trajectory_demands() {
         let path = "scenarios/paper_sine.toml";
-        let sc = crate::embedded::parse(path, crate::embedded::text(path).unwrap()).unwrap();
+        let sc =
+            crate::scenario::Scenario::from_embedded(path, crate::embedded::text(path).unwrap())
+                .unwrap();
         let a1 = -1.3 / 0.0033;
         let w = 2.0 * std::f64::consts::PI * 0.1;
         let amp = 35f64.to_radians();

@@ -10,10 +10,7 @@ use crate::embedded;
 use crate::error::{Error, Result};
 use crate::scenario::{ControllerSpec, Scenario};
 
-/// Name under which the embedded default set is reported.
-pub const DEFAULT_SET_SOURCE: &str = "scenarios/compare/compare_paper.toml";
-/// The embedded default set; the scenario files it names are in [`crate::embedded`].
-pub const DEFAULT_SET: &str = include_str!("../../scenarios/compare/compare_paper.toml");
+pub use crate::embedded::{DEFAULT_SET, DEFAULT_SET_SOURCE};
 
 /// A comparison set file (module doc of [`super`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -128,7 +125,10 @@ impl CompareSet {
                     ),
                 )
             })?;
-            scenarios.push(embedded::parse(&name.display().to_string(), text)?);
+            scenarios.push(crate::scenario::Scenario::from_embedded(
+                &name.display().to_string(),
+                text,
+            )?);
         }
         let controllers = parse_controllers(spec.controllers, DEFAULT_SET_SOURCE)?;
         Self::build(

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{stage0, Controller, Description, Eval, StageEval};
 use crate::model::Coefficients;
-use crate::plant::State;
+use crate::model::State;
 use crate::reference::RefSample;
 
 /// Gains of the barrier ISMC + SMD; defaults are the paper's Table 2.

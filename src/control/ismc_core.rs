@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use super::Eval;
 use crate::model::Coefficients;
-use crate::plant::State;
+use crate::model::State;
 use crate::reference::RefSample;
 
 /// The surfaces' and the SMD's gains; defaults are the paper's Table 2 (as for the barrier

@@ -17,7 +17,7 @@ use nalgebra::{Complex, Matrix4, SMatrix, SVector, Vector4};
 use serde::{Deserialize, Serialize};
 
 use crate::model::Coefficients;
-use crate::plant::State;
+use crate::model::State;
 use crate::reference::RefSample;
 
 /// A (s⁻¹ / s⁻² entries) and B (rad s⁻² V⁻¹) of the nominal 4-state model (module doc).

@@ -49,7 +49,7 @@ pub use pole_placement::{PolePlacement, PoleSpec};
 pub use super_twisting::{SuperTwisting, SuperTwistingGains};
 pub use vector_ismc::VectorIsmc;
 
-use crate::plant::State;
+use crate::model::State;
 use crate::reference::RefSample;
 
 /// Room for the internal states of any single-stage (SRV02) controller (the barrier ISMC uses

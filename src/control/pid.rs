@@ -181,7 +181,7 @@ impl Controller for Pid {
 mod tests {
     use super::*;
     use crate::model::ArmParams;
-    use crate::plant::State;
+    use crate::model::State;
 
     /// Pins the default gains to the Tyreus–Luyben rule on the nominal model: Ku = b1n/F2n,
     /// ωu = √(−a1n) (the closed form of the module doc, checked here against the

@@ -7,6 +7,7 @@ pub mod arm;
 pub mod generate;
 mod mesh;
 mod params;
+pub mod state;
 pub mod urdf;
 
 pub use arm::{
@@ -14,10 +15,8 @@ pub use arm::{
     StageDesc, DEFAULT_COULOMB_VELOCITY,
 };
 pub use params::{ArmParams, Coefficients, Disturbance};
+pub use state::State;
 
 /// The SRV02 + rotary flexible joint URDF shipped in `urdf/`, embedded so that the default
-/// scenarios run without any file next to the binary.
-pub const SRV02_URDF: &str = include_str!("../../urdf/srv02_rotflex.urdf");
-
-/// Name under which the embedded URDF is reported in errors and resolved scenarios.
-pub const SRV02_URDF_NAME: &str = "urdf/srv02_rotflex.urdf";
+/// scenarios run without any file next to the binary, and the name it is reported under.
+pub use crate::embedded::{SRV02_URDF, SRV02_URDF_NAME};

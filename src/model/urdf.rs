@@ -1255,7 +1255,8 @@ where
                     ),
                 ),
             };
-            let Some((m, c, i)) = crate::plant::geometry::mass_properties(shapes, rho) else {
+            let Some((m, c, i)) = crate::plant::rapier::geometry::mass_properties(shapes, rho)
+            else {
                 out.push(format!("{}: link '{l}': parry3d cannot compute the mass properties of its <collision> geometry (a mesh that is not closed?); its <inertial> is used as written", self.source));
                 continue;
             };

@@ -214,7 +214,7 @@ impl OdePlant for AnalyticChainPlant {
 }
 
 /// The tip's forward kinematics of a chain model, for the simulator's tip trace and tip error
-/// (`crate::sim::TaskSpace`): p_tip(q) with q from the stage-major state
+/// ([`super::TaskSpace`]): p_tip(q) with q from the stage-major state
 /// (`dynamics::tip_position`), m, world frame. Holds its own workspace.
 #[derive(Clone, Debug)]
 pub struct ChainTip {
@@ -236,7 +236,7 @@ impl ChainTip {
     }
 }
 
-impl crate::sim::TaskSpace for ChainTip {
+impl super::TaskSpace for ChainTip {
     fn tip(&mut self, x: &[f64]) -> [f64; 3] {
         state_to_qv(x, &mut self.q, &mut self.v);
         tip_position(&self.model, &mut self.data, &self.q).into()

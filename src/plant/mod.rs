@@ -5,21 +5,14 @@
 
 pub mod analytic;
 pub mod chain;
-pub mod geometry;
 pub mod rapier;
 
 pub use analytic::AnalyticPlant;
 pub use chain::AnalyticChainPlant;
 pub use rapier::{ContactEvent, EndStop, RapierOptions, RapierPlant};
 
-use nalgebra::Vector4;
-
 use crate::error::Result;
-
-/// The SRV02's measured state x = [y, ẏ, θ, θ̇]: tip angle (rad), tip rate (rad/s), hub angle
-/// (rad), hub rate (rad/s). The link deflection is α = y − θ. An N-stage arm's state is N of
-/// these, stage-major: [y1, ẏ1, θ1, θ̇1, y2, …].
-pub type State = Vector4<f64>;
+pub use crate::model::State;
 
 /// An arm the simulator drives: it owns its true parameters, its disturbance and its
 /// integrator; it is advanced over one sample period with the input held (zero-order hold)
@@ -47,4 +40,10 @@ pub trait OdePlant: Plant {
     /// ẋ = f(t, x, u) into `dx` (4N entries). `&mut self` lets the plant keep a workspace
     /// and memoise time-only terms (the disturbance) between calls at the same t.
     fn derivative(&mut self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]);
+}
+
+/// Forward kinematics of the arm's tip, for the tip trace and the tip-position error.
+pub trait TaskSpace {
+    /// The tip position (m, world frame) at the stage-major state x.
+    fn tip(&mut self, x: &[f64]) -> [f64; 3];
 }

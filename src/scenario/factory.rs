@@ -13,8 +13,8 @@ use std::sync::Arc;
 use crate::dynamics::{ChainModel, ControlModel};
 use crate::model::{ArmDescription, ArmParams, Drive};
 use crate::plant::chain::ChainTip;
-use crate::plant::{AnalyticChainPlant, AnalyticPlant, Plant, RapierPlant};
-use crate::sim::{self, Coupling, Inputs, RunOutput, TaskSpace};
+use crate::plant::{AnalyticChainPlant, AnalyticPlant, Plant, RapierPlant, TaskSpace};
+use crate::sim::{self, Coupling, Inputs, RunOutput};
 
 /// Which analytic model integrates an arm.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -10,6 +10,8 @@
 //! [`files`] (embedded scenarios, file discovery, TOML error locations), and this module (the
 //! resolved [`Scenario`], its re-targeting to another plant, and running it).
 
+mod arms;
+mod check;
 pub mod factory;
 pub mod files;
 pub mod physics;
@@ -18,6 +20,7 @@ pub mod spec;
 
 use std::path::{Path, PathBuf};
 
+pub use arms::ArmCache;
 pub use files::{collect_files, toml_error, DEFAULT_SCENARIOS};
 
 use crate::text::file_stem;
@@ -58,8 +61,12 @@ pub struct Scenario {
     file_spec: ScenarioSpec,
     /// What resolution changed (written as comments into the resolved scenario.toml).
     pub notes: Vec<String>,
-    /// The arm as its URDF describes it (the controllers' nominal model).
-    pub arm: ArmDescription,
+    /// The arm as its URDF describes it (the controllers' nominal model), shared with every
+    /// scenario of the group that names the same file.
+    pub arm: std::sync::Arc<ArmDescription>,
+    /// The descriptions this scenario's group has loaded ([`Scenario::modified`] and
+    /// [`Scenario::with_plant`] reuse them).
+    arms: std::sync::Arc<ArmCache>,
     /// The simulated arm: `arm` with the scenario's stiffness scale, payload, tilt and flex
     /// range (`physics::true_arm`).
     pub true_arm: ArmDescription,
@@ -92,9 +99,18 @@ impl Scenario {
             .iter()
             .map(|path| {
                 let text = crate::embedded::text(path).expect("the default scenarios are embedded");
-                crate::embedded::parse(path, text).expect("embedded scenarios are valid (tested)")
+                Self::from_embedded(path, text).expect("embedded scenarios are valid (tested)")
             })
             .collect()
+    }
+
+    /// Parses and resolves embedded scenario `text` (`crate::embedded`) as the file `source`
+    /// (the name errors and the resolved copy carry): relative paths in it resolve against the
+    /// folder of `source` (a `plant.urdf` that is not on disk there falls back to the embedded
+    /// URDFs), and its default name is the stem of `source`.
+    pub fn from_embedded(source: &str, text: &str) -> Result<Self> {
+        let dir = Path::new(source).parent().unwrap_or(Path::new("scenarios"));
+        Self::from_str(text, source, dir, &file_stem(source))
     }
 
     /// Parses and resolves scenario text. `source` names it in errors, `dir` resolves relative
@@ -114,7 +130,7 @@ impl Scenario {
     pub fn modified(&self, edit: impl FnOnce(&mut ScenarioSpec)) -> Result<Scenario> {
         let mut spec = self.spec.clone();
         edit(&mut spec);
-        let mut sc = Self::resolve(spec, &self.source, &self.dir)?;
+        let mut sc = Self::resolve_sharing(spec, &self.source, &self.dir, self.arms.clone())?;
         sc.file_plant = self.file_plant;
         for n in &self.notes {
             if !sc.notes.contains(n) {
@@ -143,7 +159,7 @@ impl Scenario {
         spec.name = self.spec.name.clone();
         edit(&mut spec);
         spec.plant.kind = kind;
-        let mut sc = Self::resolve(spec, &self.source, &self.dir)?;
+        let mut sc = Self::resolve_sharing(spec, &self.source, &self.dir, self.arms.clone())?;
         sc.file_plant = self.file_plant;
         if kind != self.file_plant {
             sc.notes.push(format!(
@@ -218,5 +234,18 @@ impl Scenario {
     /// Runs the scenario; `progress` receives the number of ticks done.
     pub fn run(&self, progress: &mut dyn FnMut(u64)) -> Result<RunOutput> {
         factory::run(self, progress)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every embedded scenario file parses and resolves as itself.
+    #[test]
+    fn every_embedded_scenario_resolves() {
+        for (p, t) in crate::embedded::SCENARIOS {
+            Scenario::from_embedded(p, t).unwrap_or_else(|e| panic!("{p}: {e}"));
+        }
     }
 }

@@ -11,7 +11,7 @@ use crate::error::Result;
 use crate::model::{ArmDescription, BodyDesc, Shape, ShapeDesc};
 use crate::plant::EndStop;
 
-use super::resolve::Check;
+use super::check::Check;
 
 /// A payload rigidly fixed to a link (a fixed-joint child the controller does not know): a
 /// solid sphere of uniform density, or a point mass (radius 0).

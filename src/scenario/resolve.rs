@@ -3,44 +3,20 @@
 //! Each part of the file has its own function, in the order of the file.
 
 use std::path::Path;
+use std::sync::Arc;
 
+use super::arms::ArmCache;
+use super::check::Check;
 use super::factory;
 use super::spec::*;
 use super::Scenario;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::model::{ArmDescription, Disturbance};
+use crate::numerics::whole_multiple;
+use crate::plant::RapierOptions;
 use crate::reference::Reference;
 use crate::sim::sensors::{smd_euler_poles, SmdGains, VelocityEstimate};
-use crate::sim::{
-    whole_multiple, ActuatorConfig, Coupling, CtrlIntegrator, SensorConfig, SimConfig,
-};
-
-/// Field checks that name the file in their errors.
-pub(super) struct Check<'a> {
-    pub source: &'a str,
-}
-
-impl Check<'_> {
-    pub fn bad(&self, field: &str, msg: String) -> Error {
-        Error::scenario(self.source, field, msg)
-    }
-
-    pub fn positive(&self, field: &str, v: f64, unit: &str) -> Result<()> {
-        if v.is_finite() && v > 0.0 {
-            Ok(())
-        } else {
-            Err(self.bad(field, format!("{v}: must be a finite number > 0 ({unit})")))
-        }
-    }
-
-    pub fn finite(&self, field: &str, v: f64) -> Result<()> {
-        if v.is_finite() {
-            Ok(())
-        } else {
-            Err(self.bad(field, format!("{v}: must be a finite number")))
-        }
-    }
-}
+use crate::sim::{ActuatorConfig, Coupling, CtrlIntegrator, SensorConfig, SimConfig};
 
 /// The name of the `i`-th entry of a per-stage field (`reference` for a single table,
 /// `reference[2]` for the third entry of an array).
@@ -54,6 +30,18 @@ fn indexed(field: &str, i: Option<usize>) -> String {
 impl Scenario {
     /// Validates a spec and builds the runtime objects.
     pub fn resolve(spec: ScenarioSpec, source: &str, dir: &Path) -> Result<Self> {
+        Self::resolve_sharing(spec, source, dir, Arc::default())
+    }
+
+    /// [`Scenario::resolve`] with the arm descriptions of `arms`: a URDF another scenario of
+    /// the group has loaded is shared, not parsed again (`plant.urdf` is the embedded SRV02 or
+    /// a file relative to `dir`).
+    pub fn resolve_sharing(
+        spec: ScenarioSpec,
+        source: &str,
+        dir: &Path,
+        arms: Arc<ArmCache>,
+    ) -> Result<Self> {
         let file_spec = spec.clone();
         let mut spec = spec;
         let mut notes = Vec::new();
@@ -79,7 +67,8 @@ impl Scenario {
                 ),
             ));
         }
-        let arm = resolve_arm(&mut spec.plant, &c, dir)?;
+        let (arm, urdf) = arms.load(&spec.plant.urdf, dir, &c)?;
+        spec.plant.urdf = urdf;
         let n = arm.n_stages();
         let disturbances = resolve_plant(&mut spec.plant, &c, n)?;
         let true_arm = super::physics::true_arm(&arm, &spec.plant, &c)?;
@@ -130,6 +119,7 @@ impl Scenario {
             file_spec,
             notes,
             arm,
+            arms,
             true_arm,
             physics,
             references,
@@ -210,30 +200,6 @@ fn resolve_integrator(spec: &mut ScenarioSpec, c: &Check, notes: &mut Vec<String
     }
     c.positive("timing.max_step_s", max_step, "s")?;
     Ok(())
-}
-
-/// `plant.urdf`: the embedded SRV02 or a file relative to the scenario's folder (made absolute
-/// in the resolved spec, so the saved scenario.toml runs from anywhere).
-fn resolve_arm(plant: &mut PlantSpec, c: &Check, dir: &Path) -> Result<ArmDescription> {
-    if plant.urdf == BUILTIN_URDF {
-        return Ok(ArmDescription::srv02());
-    }
-    let p = dir.join(&plant.urdf);
-    if !p.exists() {
-        // An embedded scenario run away from the project finds its arm in the binary.
-        if let Some((name, text)) = crate::embedded::urdf(&p) {
-            return ArmDescription::from_urdf_str(text, &name);
-        }
-        return Err(c.bad(
-            "plant.urdf",
-            format!("'{}' not found (looked at {}); give a path relative to the scenario file, or \"builtin\"", plant.urdf, p.display()),
-        ));
-    }
-    let arm = ArmDescription::from_file(&p)?;
-    if let Ok(abs) = p.canonicalize() {
-        plant.urdf = abs.display().to_string();
-    }
-    Ok(arm)
 }
 
 /// The rest of `[plant]` for an `n`-stage arm: stiffness scale, initial state (filled with
@@ -467,9 +433,7 @@ fn resolve_timing(spec: &ScenarioSpec, c: &Check, arm: &ArmDescription) -> Resul
         ));
     }
     if spec.plant.kind == PlantKind::Rapier {
-        spec.plant
-            .rapier
-            .validate(t.period_s, c.source, "plant.rapier")?;
+        resolve_rapier(&spec.plant.rapier, t.period_s, c)?;
     }
     let saturation = if spec.saturation.enabled {
         let limits: Vec<f64> = arm
@@ -779,6 +743,34 @@ fn check_controller(sc: &Scenario, c: &Check) -> Result<()> {
                 ),
             ));
         }
+    }
+    Ok(())
+}
+
+/// `[plant.rapier]` against the control period `timing.period_s` (`period`, s): the physics
+/// step divides the period, the substeps are in range.
+fn resolve_rapier(r: &RapierOptions, period: f64, c: &Check) -> Result<()> {
+    let h = r.physics_step_s;
+    if !(h.is_finite() && h >= 0.0) {
+        return Err(c.bad(
+            "plant.rapier.physics_step_s",
+            format!("{h}: must be ≥ 0 (s; 0 = one step per control period)"),
+        ));
+    }
+    if h > 0.0 && whole_multiple(period, h).is_none() {
+        return Err(c.bad(
+            "plant.rapier.physics_step_s",
+            format!(
+                "{h} s must divide the control period timing.period_s = {period} s (e.g. {:e})",
+                period / (period / h).ceil().max(1.0)
+            ),
+        ));
+    }
+    if !(1..=1000).contains(&r.solver_substeps) {
+        return Err(c.bad(
+            "plant.rapier.solver_substeps",
+            format!("{}: must be in 1..=1000", r.solver_substeps),
+        ));
     }
     Ok(())
 }

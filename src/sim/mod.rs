@@ -38,7 +38,7 @@ use crate::control::{Controller, Eval, StageEval, MAX_CTRL_STATES};
 use crate::error::Error;
 use crate::metrics::{Metrics, MetricsAcc, MetricsConfig};
 use crate::numerics::Rk4;
-use crate::plant::{OdePlant, Plant};
+use crate::plant::{OdePlant, Plant, TaskSpace};
 use crate::reference::{RefSample, Reference, TickSampler};
 
 /// How controller and plant are coupled in time (see the module doc).
@@ -94,12 +94,6 @@ pub struct SimConfig {
     pub metrics: MetricsConfig,
     /// Initial plant state, stage-major [y1, ẏ1, θ1, θ̇1, y2, …] (rad, rad/s).
     pub x0: Vec<f64>,
-}
-
-/// Forward kinematics of the arm's tip, for the tip trace and the tip-position error.
-pub trait TaskSpace {
-    /// The tip position (m, world frame) at the stage-major state x.
-    fn tip(&mut self, x: &[f64]) -> [f64; 3];
 }
 
 /// The recorded samples of one stage, SI units, one entry per recorded tick.
@@ -249,14 +243,6 @@ impl EscapeInfo {
             format!("s{}_{}", self.which, self.stage + 1)
         }
     }
-}
-
-/// n = a/b if a is a whole multiple n ≥ 1 of b, to 1e-9 relative (periods, steps and durations
-/// are written in decimal, so n·b rounds to a only within a few ulp), else `None` (also for
-/// b ≤ 0 and for a non-finite a or b).
-pub fn whole_multiple(a: f64, b: f64) -> Option<u64> {
-    let n = (a / b).round();
-    (n >= 1.0 && ((n * b - a) / a).abs() < 1e-9).then_some(n as u64)
 }
 
 /// Progress is reported every this many ticks.

@@ -17,6 +17,7 @@
 
 pub mod plan;
 pub mod plot;
+pub mod results;
 pub mod rng;
 pub mod run;
 pub mod spec;

@@ -100,14 +100,14 @@ impl Layout {
                     ));
                 }
             }
-            if super::run::FIXED_COLUMNS.contains(&a.column.as_str()) {
+            if super::results::FIXED_COLUMNS.contains(&a.column.as_str()) {
                 return Err(Error::scenario(
                     source,
                     &a.name(i),
                     format!(
                         "column name '{}' is one of results.csv's own ({}): set name = \"...\"",
                         a.column,
-                        super::run::FIXED_COLUMNS.join(", ")
+                        super::results::FIXED_COLUMNS.join(", ")
                     ),
                 ));
             }
@@ -617,6 +617,8 @@ pub struct Base {
     pub dir: PathBuf,
     /// The scenario's name (its `name`, else its file stem).
     pub name: String,
+    /// The arm descriptions the cases share (each URDF parsed once per sweep).
+    pub arms: std::sync::Arc<crate::scenario::ArmCache>,
 }
 
 impl Base {
@@ -654,6 +656,7 @@ impl Base {
             source,
             dir: p.parent().map(Path::to_path_buf).unwrap_or_default(),
             name,
+            arms: Default::default(),
         })
     }
 
@@ -679,7 +682,7 @@ impl Base {
         if spec.name.is_empty() {
             spec.name = self.name.clone();
         }
-        Scenario::resolve(spec, &source, &self.dir)
+        Scenario::resolve_sharing(spec, &source, &self.dir, self.arms.clone())
     }
 }
 

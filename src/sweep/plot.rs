@@ -8,8 +8,9 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::plan::{AxisKind, Layout};
+use super::results::Results;
 use super::spec::SweepSpec;
-use super::summary::{groups, Results};
+use super::summary::groups;
 use crate::error::{Error, Result};
 use crate::text::fmt_num;
 

@@ -9,6 +9,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use rayon::prelude::*;
 
+use super::results::{csv_field, header, parse_csv_line, Results};
 use super::Sweep;
 use crate::error::{Error, Result};
 use crate::report::in_temp_dir;
@@ -17,10 +18,6 @@ use crate::sim::RunOutput;
 
 /// Cases run in parallel between two writes of `results.csv`.
 pub const CHUNK: u64 = 4096;
-
-/// The columns of `results.csv` that are not axes or metrics: `case` first, then (after the
-/// axis columns) these four.
-pub const FIXED_COLUMNS: [&str; 5] = ["case", "plant", "controller", "status", "message"];
 
 /// Keys of `metrics.json` that `results.csv` writes in its own columns (`plant`,
 /// `controller`, `status`, `message`) or leaves out (the scenario's name is the base's).
@@ -118,52 +115,6 @@ pub fn metric_columns(checked: &[Scenario]) -> Result<Vec<String>> {
         (true, Some(e)) => Err(e),
         _ => Ok(cols),
     }
-}
-
-/// A CSV field: quoted (with doubled quotes) when it holds a comma or a quote (RFC 4180).
-pub fn csv_field(s: &str) -> String {
-    if s.contains([',', '"']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
-/// The fields of one CSV line written by [`csv_field`].
-pub fn parse_csv_line(line: &str) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut cur = String::new();
-    let mut quoted = false;
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        match (c, quoted) {
-            ('"', true) if chars.peek() == Some(&'"') => {
-                cur.push('"');
-                chars.next();
-            }
-            ('"', true) => quoted = false,
-            ('"', false) if cur.is_empty() => quoted = true,
-            (',', false) => out.push(std::mem::take(&mut cur)),
-            (c, _) => cur.push(c),
-        }
-    }
-    out.push(cur);
-    out
-}
-
-/// The header line of `results.csv` (with its newline).
-pub fn header(sweep: &Sweep) -> String {
-    let mut cols: Vec<&str> = vec![FIXED_COLUMNS[0]];
-    cols.extend(sweep.layout.axes.iter().map(|a| a.column.as_str()));
-    cols.extend(&FIXED_COLUMNS[1..]);
-    cols.extend(sweep.metric_columns.iter().map(String::as_str));
-    let mut s = cols
-        .iter()
-        .map(|c| csv_field(c))
-        .collect::<Vec<_>>()
-        .join(",");
-    s.push('\n');
-    s
 }
 
 /// A run's `status`: `ok`, `escaped` (completed with barrier escapes), `diverged` (the state
@@ -328,7 +279,14 @@ pub fn run(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<SweepOutcom
         let file = std::fs::File::create(&csv_path).map_err(|e| Error::io(&csv_path, e))?;
         let mut w = BufWriter::new(file);
         let io = |e: std::io::Error| Error::io(&csv_path, e);
-        w.write_all(header(sweep).as_bytes()).map_err(io)?;
+        let axes: Vec<&str> = sweep
+            .layout
+            .axes
+            .iter()
+            .map(|a| a.column.as_str())
+            .collect();
+        w.write_all(header(&axes, &sweep.metric_columns).as_bytes())
+            .map_err(io)?;
         let bar = crate::progress::bar(ticks, opts.progress, BAR);
         let done = AtomicU64::new(0);
         let mut not_ok = 0;
@@ -389,7 +347,7 @@ pub fn run(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<SweepOutcom
             write(&tmp.join("shard.json"), text.as_bytes())?;
             files.push("shard.json".into());
         } else {
-            files.extend(super::summary::write(
+            files.extend(write_reports(
                 tmp,
                 &sweep.resolved_spec(),
                 &sweep.layout,
@@ -407,6 +365,23 @@ pub fn run(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<SweepOutcom
 }
 
 /// The row's status is `ok` (its field after the axes, plant and controller).
+/// `summary.md` and (with `plots`) the plots, into `dir`, from the `results.csv` at `csv`, so
+/// that a merge of shards writes exactly what one unsharded run writes; the file names.
+fn write_reports(
+    dir: &Path,
+    spec: &super::SweepSpec,
+    layout: &super::Layout,
+    csv: &Path,
+    plots: bool,
+) -> Result<Vec<String>> {
+    let r = Results::read(csv, layout.axes.len())?;
+    let mut files = vec![super::summary::write(dir, spec, layout, &r)?];
+    if plots {
+        files.extend(super::plot::write_all(dir, spec, layout, &r)?);
+    }
+    Ok(files)
+}
+
 fn row_is_ok(row: &str, n_axes: usize) -> bool {
     parse_csv_line(row.trim_end())
         .get(1 + n_axes + 2)
@@ -616,9 +591,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, plots: bool) -> Result<SweepOutcome> 
             "base.toml".into(),
             "results.csv".into(),
         ];
-        files.extend(super::summary::write(
-            tmp, &spec, &layout, &csv_path, plots,
-        )?);
+        files.extend(write_reports(tmp, &spec, &layout, &csv_path, plots)?);
         Ok(SweepOutcome {
             dir: dir.clone(),
             rows: first.cases,
@@ -631,17 +604,6 @@ pub fn merge(dirs: &[PathBuf], out: &Path, plots: bool) -> Result<SweepOutcome> 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Fields with commas and quotes are quoted and read back as written; plain ones are not
-    /// quoted (RFC 4180).
-    #[test]
-    fn csv_fields_round_trip() {
-        let fields = ["12", "", "a,b", "say \"hi\", twice", "plain"];
-        let line: Vec<String> = fields.iter().map(|f| csv_field(f)).collect();
-        let line = line.join(",");
-        assert_eq!(line, "12,,\"a,b\",\"say \"\"hi\"\", twice\",plain");
-        assert_eq!(parse_csv_line(&line), fields);
-    }
 
     /// `--shard K/N` parses; anything else is a usage error (exit 2).
     #[test]

@@ -9,105 +9,16 @@
 //! a group is (cases not `ok`) / (cases): escapes, divergences, barrier stops and errors.
 
 use std::fmt::Write as _;
-use std::io::BufRead;
 use std::path::Path;
 
 use super::plan::{AxisKind, Layout};
-use super::run::parse_csv_line;
+use super::results::{Results, MAX_FAILURES_LISTED, STATUSES};
 use super::spec::{DrawSpec, SweepSpec};
 use crate::error::{Error, Result};
 use crate::text::fmt_num;
 
-/// The statuses of `results.csv`, in the order the summary counts them.
-pub const STATUSES: [&str; 6] = [
-    "ok",
-    "escaped",
-    "diverged",
-    "barrier_stop",
-    "stopped",
-    "error",
-];
-
 /// Groups beyond this many are summarised as one ("all cases").
 const MAX_GROUPS: u64 = 32;
-/// Failing cases listed in the summary.
-const MAX_FAILURES_LISTED: usize = 20;
-
-/// `results.csv` read back: per row its case, status and metrics (NaN when empty).
-pub struct Results {
-    pub metric_names: Vec<String>,
-    pub case: Vec<u64>,
-    /// Index into [`STATUSES`].
-    pub status: Vec<u8>,
-    /// The axis labels of each row (only the failures keep theirs: see `failures`).
-    pub failures: Vec<(u64, Vec<String>, String, String)>,
-    /// metrics[m][row].
-    pub metrics: Vec<Vec<f64>>,
-}
-
-impl Results {
-    /// Reads `results.csv` (written for `layout`'s axes).
-    pub fn read(path: &Path, layout: &Layout) -> Result<Results> {
-        let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-        let mut lines = std::io::BufReader::new(f).lines();
-        let header = match lines.next() {
-            Some(l) => parse_csv_line(&l.map_err(|e| Error::io(path, e))?),
-            None => return Err(Error::Failed(format!("{}: empty", path.display()))),
-        };
-        let n_axes = layout.axes.len();
-        let first_metric = 1 + n_axes + 4;
-        let metric_names = header.get(first_metric..).unwrap_or_default().to_vec();
-        let mut r = Results {
-            metrics: vec![Vec::new(); metric_names.len()],
-            metric_names,
-            case: Vec::new(),
-            status: Vec::new(),
-            failures: Vec::new(),
-        };
-        for line in lines {
-            let line = line.map_err(|e| Error::io(path, e))?;
-            let f = parse_csv_line(&line);
-            if f.len() != header.len() {
-                return Err(Error::Failed(format!(
-                    "{}: a row of {} fields under a header of {}",
-                    path.display(),
-                    f.len(),
-                    header.len()
-                )));
-            }
-            let case: u64 = f[0].parse().map_err(|_| {
-                Error::Failed(format!(
-                    "{}: case '{}' is not a number",
-                    path.display(),
-                    f[0]
-                ))
-            })?;
-            let st = STATUSES
-                .iter()
-                .position(|s| *s == f[1 + n_axes + 2])
-                .unwrap_or(STATUSES.len() - 1) as u8;
-            if st != 0 && r.failures.len() < MAX_FAILURES_LISTED {
-                r.failures.push((
-                    case,
-                    f[1..1 + n_axes].to_vec(),
-                    STATUSES[st as usize].to_string(),
-                    f[1 + n_axes + 3].clone(),
-                ));
-            }
-            r.case.push(case);
-            r.status.push(st);
-            for (m, col) in r.metrics.iter_mut().enumerate() {
-                col.push(f[first_metric + m].parse().unwrap_or(f64::NAN));
-            }
-        }
-        Ok(r)
-    }
-
-    /// Rows whose run completed (`ok` or `escaped`).
-    pub fn completed(&self, row: usize) -> bool {
-        self.status[row] <= 1
-    }
-}
 
 /// The nearest-rank p-quantile (0 < p ≤ 1) of `v` (sorted in place); NaN for an empty `v`.
 pub fn percentile(v: &mut [f64], p: f64) -> f64 {
@@ -167,23 +78,12 @@ fn varying(r: &Results) -> Vec<usize> {
         .collect()
 }
 
-/// Writes `summary.md` and the plots into `dir` from `csv`; returns the file names.
-pub fn write(
-    dir: &Path,
-    spec: &SweepSpec,
-    layout: &Layout,
-    csv: &Path,
-    plots: bool,
-) -> Result<Vec<String>> {
-    let r = Results::read(csv, layout)?;
-    let text = summary_md(spec, layout, &r);
+/// Writes `summary.md` into `dir` from the rows `r`; returns the file name.
+pub fn write(dir: &Path, spec: &SweepSpec, layout: &Layout, r: &Results) -> Result<String> {
+    let text = summary_md(spec, layout, r);
     let p = dir.join("summary.md");
     std::fs::write(&p, text).map_err(|e| Error::io(&p, e))?;
-    let mut files = vec!["summary.md".to_string()];
-    if plots {
-        files.extend(super::plot::write_all(dir, spec, layout, &r)?);
-    }
-    Ok(files)
+    Ok("summary.md".to_string())
 }
 
 fn describe_axis(kind: &AxisKind) -> (String, String) {

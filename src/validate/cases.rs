@@ -10,9 +10,10 @@ use super::orders::observed_order;
 use super::{CaseRow, ValidateOptions, ANALYTIC_MAX_STEP, OPEN_LOOP_SAMPLE};
 use crate::embedded;
 use crate::error::{Error, Result};
+use crate::numerics::whole_multiple;
 use crate::plant::rapier::RapierOptions;
 use crate::scenario::{PlantKind, Scenario, ScenarioSpec};
-use crate::sim::{whole_multiple, Coupling, RunOutput, Trajectory};
+use crate::sim::{Coupling, RunOutput, Trajectory};
 
 /// The open-loop validation scenarios: paths into [`crate::embedded::SCENARIOS`].
 pub const OPEN_LOOP: &[&str] = &[
@@ -50,7 +51,7 @@ fn embedded_scenarios(paths: &[&str]) -> Result<Vec<Scenario>> {
                     "{p} is not embedded (add it to embedded::SCENARIOS)"
                 ))
             })?;
-            embedded::parse(p, text)
+            crate::scenario::Scenario::from_embedded(p, text)
         })
         .collect()
 }

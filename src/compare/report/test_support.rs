@@ -11,7 +11,8 @@ use crate::sim::{RunOutput, Trajectory};
 /// The embedded paper_sine scenario, renamed `name` (the set's scenarios must differ).
 pub(super) fn scenario(name: &str) -> Scenario {
     let path = "scenarios/paper_sine.toml";
-    let sc = crate::embedded::parse(path, crate::embedded::text(path).unwrap()).unwrap();
+    let sc = crate::scenario::Scenario::from_embedded(path, crate::embedded::text(path).unwrap())
+        .unwrap();
     sc.modified(|s| s.name = name.to_string()).unwrap()
 }
 

@@ -1,4 +1,4 @@
-//! Fixed-step integrators shared by the plants and the simulator: classical RK4 on small
+//! Classical RK4, the fixed-step integrator shared by the plants and the simulator, on small
 //! `Copy` vectors (the 4-state model) and on slices with a preallocated workspace (the N-stage
 //! chain and the continuous coupling's joint state), with the same arithmetic in both so that
 //! they give the same bits on the same problem.
@@ -10,10 +10,6 @@
 //! x⁺ = x + (h/6)(k1 + 2 k2 + 2 k3 + k4)
 //! ```
 //! evaluated elementwise as `x + (((k1 + k2·2) + k3·2) + k4)·(h/6)`. Global error O(h⁴).
-
-pub mod radau;
-pub mod rng;
-pub mod sine;
 
 /// RK4's stability limit on the negative real axis: h·|λ| ≤ 2.785 for a real eigenvalue λ < 0
 /// (the real root of 1 + z + z²/2 + z³/6 + z⁴/24 = 1 with z = −2.7853).
@@ -144,42 +140,6 @@ impl Rk4 {
         let sixth = h / 6.0;
         for i in 0..n {
             x[i] += (k1[i] + k2[i] * 2.0 + k3[i] * 2.0 + k4[i]) * sixth;
-        }
-    }
-}
-
-/// Memoises a function of time over consecutive calls at the same instant (the two middle RK4
-/// stages), so sin/cos-based terms are evaluated three times per step instead of four.
-#[derive(Clone, Copy, Debug)]
-pub struct TimeMemo<T: Copy> {
-    t: f64,
-    v: Option<T>,
-}
-
-impl<T: Copy> Default for TimeMemo<T> {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-impl<T: Copy> TimeMemo<T> {
-    pub fn new() -> Self {
-        TimeMemo {
-            t: f64::NAN,
-            v: None,
-        }
-    }
-
-    #[inline]
-    pub fn get(&mut self, t: f64, f: impl FnOnce(f64) -> T) -> T {
-        match self.v {
-            Some(v) if self.t == t => v,
-            _ => {
-                let v = f(t);
-                self.t = t;
-                self.v = Some(v);
-                v
-            }
         }
     }
 }

@@ -1,7 +1,7 @@
 //! The arm's collision geometry as parry3d shapes (parry3d-f64 0.31, the collision library
 //! under rapier3d-f64): the shapes the rapier plant gives its colliders, and their mass
 //! properties, which the URDF loader compares with each link's `<inertial>`. parry's glam types
-//! stay in this file and in `super::rapier`; the API speaks nalgebra and the crate's types.
+//! stay in the rapier plant's module; the API speaks nalgebra and the crate's types.
 //!
 //! Conventions (URDF): a box is centred on its frame; a cylinder's and a capsule's axis is the
 //! frame's z; parry puts them on y, so they are turned by +90° about x here.
@@ -11,7 +11,7 @@ use rapier3d_f64::math::{Pose, Rotation, Vector};
 use rapier3d_f64::parry::mass_properties::MassProperties;
 use rapier3d_f64::parry::shape::SharedShape;
 
-use super::rapier::{rot, v3};
+use super::convert::{rot, v3};
 use crate::model::arm::{Shape, ShapeDesc};
 
 /// parry's y-axis shapes (cylinder, capsule) turned so that their axis is the frame's z.

@@ -1,0 +1,88 @@
+//! Arm descriptions loaded once and shared: a URDF is parsed by the first scenario that names
+//! it, and every later scenario of the same group (the cases of a sweep, the runs of a
+//! comparison, a scenario re-targeted to another plant) shares the immutable description
+//! instead of parsing the file again. A case then pays only for what it changes.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+use super::check::Check;
+use super::spec::BUILTIN_URDF;
+use crate::error::Result;
+use crate::model::ArmDescription;
+
+/// The descriptions a group of scenarios has loaded, keyed by the file as `plant.urdf` names
+/// it from the scenario's folder (or the built-in SRV02). Shared between threads; the lock is
+/// held while a file is parsed, so each file is parsed once even when parallel cases ask for
+/// it at the same time. Only successful loads are kept: a missing or bad file is reported by
+/// every scenario that names it.
+#[derive(Debug, Default)]
+pub struct ArmCache {
+    loaded: Mutex<Vec<(PathBuf, Loaded)>>,
+}
+
+/// One loaded description and the value `plant.urdf` resolves to (made absolute, so that the
+/// saved scenario.toml runs from anywhere).
+#[derive(Clone, Debug)]
+struct Loaded {
+    arm: Arc<ArmDescription>,
+    urdf: String,
+}
+
+impl ArmCache {
+    /// The description `urdf` (the `plant.urdf` field: `"builtin"` or a path relative to `dir`)
+    /// names, and the value the field resolves to. An embedded scenario run away from the
+    /// project finds its arm in the binary (`crate::embedded::URDFS`).
+    pub(crate) fn load(
+        &self,
+        urdf: &str,
+        dir: &Path,
+        c: &Check,
+    ) -> Result<(Arc<ArmDescription>, String)> {
+        let key = if urdf == BUILTIN_URDF {
+            PathBuf::from(BUILTIN_URDF)
+        } else {
+            dir.join(urdf)
+        };
+        let mut loaded = self.loaded.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, l)) = loaded.iter().find(|(k, _)| *k == key) {
+            return Ok((l.arm.clone(), l.urdf.clone()));
+        }
+        let l = Self::parse(urdf, &key, &loaded, c)?;
+        loaded.push((key, l.clone()));
+        Ok((l.arm, l.urdf))
+    }
+
+    /// Loads the description at `p` (`urdf` as the field gives it), or finds it among
+    /// `loaded` under another name of the same file (relative in one spec, absolute in a
+    /// resolved one).
+    fn parse(urdf: &str, p: &Path, loaded: &[(PathBuf, Loaded)], c: &Check) -> Result<Loaded> {
+        let new = |arm: ArmDescription, urdf: String| Loaded {
+            arm: Arc::new(arm),
+            urdf,
+        };
+        if urdf == BUILTIN_URDF {
+            return Ok(new(ArmDescription::srv02(), urdf.to_string()));
+        }
+        if !p.exists() {
+            if let Some((name, text)) = crate::embedded::urdf(p) {
+                return Ok(new(
+                    ArmDescription::from_urdf_str(text, &name)?,
+                    urdf.to_string(),
+                ));
+            }
+            return Err(c.bad(
+                "plant.urdf",
+                format!("'{urdf}' not found (looked at {}); give a path relative to the scenario file, or \"builtin\"", p.display()),
+            ));
+        }
+        let Ok(abs) = p.canonicalize() else {
+            return Ok(new(ArmDescription::from_file(p)?, urdf.to_string()));
+        };
+        let abs = abs.display().to_string();
+        if let Some((_, l)) = loaded.iter().find(|(_, l)| l.urdf == abs) {
+            return Ok(l.clone());
+        }
+        Ok(new(ArmDescription::from_file(p)?, abs))
+    }
+}
