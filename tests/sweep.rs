@@ -520,7 +520,7 @@ fn slurm_job_array_merges_to_the_unsharded_run() {
 
 /// Every shipped sweep file passes the checks that run before any case (every axis value and
 /// corner resolved on its base), with the case count its comment states: 10 × 5 × 2 × 2 × 2,
-/// 4 × 4 × 2, 3 controllers × 64 draws, 10 × 3, 2 × 2 × 6 and 5 × 4.
+/// 4 × 4 × 2, 3 controllers × 64 draws, 10 × 3, 2 × 2 × 6, 2,000 draws and 5 × 4.
 #[test]
 fn shipped_sweep_files_pass_their_checks() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sweeps");
@@ -541,6 +541,7 @@ fn shipped_sweep_files_pass_their_checks() {
             ("monte_carlo".to_string(), 192),
             ("period_controller".to_string(), 30),
             ("rig_sensors".to_string(), 44),
+            ("short_cases".to_string(), 2000),
             ("stiffness_disturbance".to_string(), 20),
         ]
     );

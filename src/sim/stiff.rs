@@ -31,7 +31,7 @@
 //!
 //! Every accepted step is logged ([`SolverLog`], `steps.csv`).
 
-use super::{check_sizes, non_finite, saturate, stages, Books, Inputs, RunOutput, SimConfig};
+use super::{non_finite, saturate, stages, Books, Inputs, RunOutput, SimConfig};
 use crate::control::{Controller, Eval, SurfaceCoordinate};
 use crate::error::Error;
 use crate::numerics::radau::{Radau5, RadauConfig, RadauError, RadauStats, NODES};
@@ -197,10 +197,10 @@ pub fn run_stiff<P: OdePlant + ?Sized, C: Controller + ?Sized>(
 ) -> RunOutput {
     let n = plant.n_stages();
     let refs = inputs.references;
-    let mut books = Books::<0>::new(cfg, n, controller, inputs.task, inputs.tip_error);
-    if let Err(e) = check_sizes(n, controller.n_stages(), refs.len(), cfg) {
-        return books.finish(Some(e));
-    }
+    let mut books = match Books::<0>::open(cfg, n, controller, inputs) {
+        Ok(b) => b,
+        Err(stopped) => return stopped,
+    };
     let n = stages::<0>(n);
     let nx = 4 * n;
     let nz = controller.n_states();
