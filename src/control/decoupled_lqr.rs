@@ -157,12 +157,6 @@ impl Controller for DecoupledLqr {
         self.stages.len()
     }
 
-    fn n_states(&self) -> usize {
-        0
-    }
-
-    fn init(&self, _t0: f64, _x: &[f64], _r: &[RefSample], _z: &mut [f64]) {}
-
     fn eval(&self, _t: f64, x: &[f64], r: &[RefSample], _z: &[f64], out: &mut Eval) {
         for (j, s) in self.stages.iter().enumerate() {
             let (xr, uff) = reference_state(self.feedforward, &s.nominal, &r[j]);

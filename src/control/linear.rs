@@ -13,7 +13,7 @@
 //! Like the barrier ISMC, it ignores the URDF's optional flex-joint damping and spring rest
 //! angle (both zero in the paper and in the built-in URDF).
 
-use nalgebra::{Complex, Matrix4, SMatrix, SVector, Vector4};
+use nalgebra::{Complex, Matrix4, RowVector4, SMatrix, SVector, Vector4};
 use serde::{Deserialize, Serialize};
 
 use crate::model::Coefficients;
@@ -69,6 +69,22 @@ pub fn reference_state(ff: Feedforward, n: &Coefficients, r: &RefSample) -> (Sta
         }
         Feedforward::Static => (State::new(r.xd, 0.0, r.xd, 0.0), 0.0),
     }
+}
+
+/// The full-state feedback both linear designs (LQR, pole placement) run on the single-stage
+/// arm: Vm = V_ff − K (x − x_ref) (V), with K (V/rad, V s/rad) the design's gain and
+/// (x_ref, V_ff) = [`reference_state`] of the reference sample `r` ([`Feedforward`]; the
+/// derivation is in `docs/CONTROLLER.md`). `x` is the measured state [y, ẏ, θ, θ̇] (rad, rad/s).
+#[inline]
+pub fn state_feedback(
+    k: &RowVector4<f64>,
+    ff: Feedforward,
+    nominal: &Coefficients,
+    x: &[f64],
+    r: &RefSample,
+) -> f64 {
+    let (xr, vff) = reference_state(ff, nominal, r);
+    vff - (k * (super::stage0(x) - xr))[0]
 }
 
 /// How a linear design follows the reference, for [`crate::control::Description`].

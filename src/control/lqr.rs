@@ -35,9 +35,9 @@
 use nalgebra::{Matrix4, RowVector4, Vector4};
 use serde::{Deserialize, Serialize};
 
-use super::linear::{self, reference_state, Feedforward};
+use super::linear::{self, Feedforward};
 use super::pole_placement::{ackermann, char_poly};
-use super::{stage0, Controller, Description, Eval};
+use super::{Controller, Description, Eval};
 use crate::error::{Error, Result};
 use crate::model::Coefficients;
 use crate::reference::RefSample;
@@ -217,16 +217,10 @@ impl Controller for Lqr {
         self.description()
     }
 
-    fn n_states(&self) -> usize {
-        0
-    }
-
-    fn init(&self, _t0: f64, _x: &[f64], _r: &[RefSample], _z: &mut [f64]) {}
-
     #[inline]
     fn eval(&self, _t: f64, x: &[f64], r: &[RefSample], _z: &[f64], out: &mut Eval) {
-        let (xr, vff) = reference_state(self.feedforward, &self.nominal, &r[0]);
-        out.stages[0].u = vff - (self.design.k * (stage0(x) - xr))[0];
+        out.stages[0].u =
+            linear::state_feedback(&self.design.k, self.feedforward, &self.nominal, x, &r[0]);
     }
 }
 

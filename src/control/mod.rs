@@ -157,11 +157,13 @@ pub trait Controller: Send + Sync {
     fn n_stages(&self) -> usize {
         1
     }
-    /// The number of internal states.
-    fn n_states(&self) -> usize;
+    /// The number of internal states. Default 0 (a static law).
+    fn n_states(&self) -> usize {
+        0
+    }
     /// Internal states at the first sample (t0, x0, r0), written into `z` (zeroed by the
-    /// caller, length [`Controller::n_states`]).
-    fn init(&self, t0: f64, x: &[f64], r: &[RefSample], z: &mut [f64]);
+    /// caller, length [`Controller::n_states`]). Default: nothing to set (a static law).
+    fn init(&self, _t0: f64, _x: &[f64], _r: &[RefSample], _z: &mut [f64]) {}
     /// The control law at (t, x, r, z), written into `out` (sized by
     /// [`Eval::for_controller`]; every field the law produces is overwritten).
     fn eval(&self, t: f64, x: &[f64], r: &[RefSample], z: &[f64], out: &mut Eval);

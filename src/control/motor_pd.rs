@@ -141,12 +141,6 @@ impl Controller for MotorPd {
         self.model.n_stages()
     }
 
-    fn n_states(&self) -> usize {
-        0
-    }
-
-    fn init(&self, _t0: f64, _x: &[f64], _r: &[RefSample], _z: &mut [f64]) {}
-
     fn eval(&self, _t: f64, x: &[f64], r: &[RefSample], _z: &[f64], out: &mut Eval) {
         let n = self.model.n_stages();
         let d = out

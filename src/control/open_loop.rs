@@ -162,12 +162,6 @@ impl Controller for OpenLoop {
         self.profiles.len()
     }
 
-    fn n_states(&self) -> usize {
-        0
-    }
-
-    fn init(&self, _t0: f64, _x: &[f64], _r: &[RefSample], _z: &mut [f64]) {}
-
     #[inline]
     fn eval(&self, t: f64, _x: &[f64], _r: &[RefSample], _z: &[f64], out: &mut Eval) {
         for (e, p) in out.stages.iter_mut().zip(&self.profiles) {

@@ -156,12 +156,30 @@ pub(super) fn check_plant(sc: &Scenario) -> Result<()> {
 /// The controller of `sc` (see [`Scenario::controller`]).
 pub(super) fn controller(sc: &Scenario) -> Result<Box<dyn Controller>> {
     let bad = |field: &str, msg: String| Error::scenario(&sc.source, field, msg);
-    let gain_error = |invalid: Option<(&str, f64)>| match invalid {
-        Some((name, v)) => Err(bad(
-            &format!("controller.gains.{name}"),
-            format!("{v}: must be a finite number > 0"),
+    // A law's own check of its gains, `Err((gain, why))`, as the error naming the field.
+    fn field_error<F: std::fmt::Display>(
+        bad: &impl Fn(&str, String) -> Error,
+        table: &str,
+        check: std::result::Result<(), (F, String)>,
+    ) -> Result<()> {
+        check.map_err(|(f, m)| bad(&format!("controller.{table}.{f}"), m))
+    }
+    // The check of a gain set whose gains must all be finite numbers > 0.
+    fn positive(
+        invalid: Option<(&'static str, f64)>,
+    ) -> std::result::Result<(), (&'static str, String)> {
+        match invalid {
+            Some((name, v)) => Err((name, format!("{v}: must be a finite number > 0"))),
+            None => Ok(()),
+        }
+    }
+    // A failed LQR design: the Riccati solver's failure, or weights it refuses.
+    let lqr_error = |e: Error| match e {
+        Error::Failed(m) => Error::Failed(format!(
+            "{}: controller.weights: the LQR design failed: {m}",
+            sc.source
         )),
-        None => Ok(()),
+        e => bad("controller.weights", format!("{e}")),
     };
     let n = sc.n_stages();
     // The single-stage laws drive a voltage-driven SRV02-like stage.
@@ -216,10 +234,7 @@ pub(super) fn controller(sc: &Scenario) -> Result<Box<dyn Controller>> {
         }
         Ok(values)
     }
-    let ismc_check = |g: &BarrierIsmcGains| match g.first_invalid() {
-        Some((name, v)) => Err((name, format!("{v}: must be a finite number > 0"))),
-        None => Ok(()),
-    };
+    let ismc_check = |g: &BarrierIsmcGains| positive(g.first_invalid());
     Ok(match &sc.spec.controller {
         ControllerSpec::VectorIsmc(c) => {
             let gains = per_stage(&c.gains, n, "gains", ismc_check, &bad)?;
@@ -253,18 +268,12 @@ pub(super) fn controller(sc: &Scenario) -> Result<Box<dyn Controller>> {
             };
             Box::new(
                 DecoupledLqr::new(control_model()?.as_ref(), &weights, c.feedforward, &y0)
-                    .map_err(|e| match e {
-                        Error::Failed(m) => Error::Failed(format!(
-                            "{}: controller.weights: the LQR design failed: {m}",
-                            sc.source
-                        )),
-                        e => bad("controller.weights", format!("{e}")),
-                    })?,
+                    .map_err(lqr_error)?,
             )
         }
         ControllerSpec::BarrierIsmc(c) => {
             let nominal = single("barrier_ismc")?;
-            gain_error(c.gains.first_invalid())?;
+            field_error(&bad, "gains", positive(c.gains.first_invalid()))?;
             clamp_check(c.barrier_clamp)?;
             let mut b = BarrierIsmc::new(c.gains, nominal, c.smd_start);
             b.barrier_clamp = c.barrier_clamp;
@@ -272,21 +281,11 @@ pub(super) fn controller(sc: &Scenario) -> Result<Box<dyn Controller>> {
         }
         ControllerSpec::Lqr(c) => {
             let nominal = single("lqr")?;
-            Box::new(
-                Lqr::new(c.weights, nominal, c.feedforward).map_err(|e| match e {
-                    Error::Failed(m) => Error::Failed(format!(
-                        "{}: controller.weights: the LQR design failed: {m}",
-                        sc.source
-                    )),
-                    e => bad("controller.weights", format!("{e}")),
-                })?,
-            )
+            Box::new(Lqr::new(c.weights, nominal, c.feedforward).map_err(lqr_error)?)
         }
         ControllerSpec::PolePlacement(c) => {
             let nominal = single("pole_placement")?;
-            if let Err((f, m)) = c.poles.validate() {
-                return Err(bad(&format!("controller.poles.{f}"), m));
-            }
+            field_error(&bad, "poles", c.poles.validate())?;
             Box::new(
                 PolePlacement::new(c.poles, nominal, c.feedforward)
                     .map_err(|e| bad("controller.poles", format!("{e}")))?,
@@ -294,20 +293,18 @@ pub(super) fn controller(sc: &Scenario) -> Result<Box<dyn Controller>> {
         }
         ControllerSpec::Pid(c) => {
             let nominal = single("pid")?;
-            if let Err((f, m)) = c.gains.validate() {
-                return Err(bad(&format!("controller.gains.{f}"), m));
-            }
+            field_error(&bad, "gains", c.gains.validate())?;
             let limit = sc.sim.saturation.as_ref().map(|l| l[0]);
             Box::new(Pid::new(c.gains, limit, nominal))
         }
         ControllerSpec::ClassicalIsmc(c) => {
             let nominal = single("classical_ismc")?;
-            gain_error(c.gains.first_invalid())?;
+            field_error(&bad, "gains", positive(c.gains.first_invalid()))?;
             Box::new(ClassicalIsmc::new(c.gains, c.switching, nominal))
         }
         ControllerSpec::SuperTwisting(c) => {
             let nominal = single("super_twisting")?;
-            gain_error(c.gains.first_invalid())?;
+            field_error(&bad, "gains", positive(c.gains.first_invalid()))?;
             Box::new(SuperTwisting::new(c.gains, nominal))
         }
         ControllerSpec::OpenLoop(o) => {
