@@ -15,6 +15,8 @@
 //! [`run`] (running, `results.csv`, shards and merge), [`summary`] (`summary.md` from
 //! `results.csv`), [`plot`] (heatmap, lines with bands, histograms).
 
+pub mod base;
+pub mod paths;
 pub mod plan;
 pub mod plot;
 pub mod results;
@@ -42,7 +44,7 @@ pub struct Sweep {
     /// The sweep file, for messages.
     pub source: String,
     pub layout: Layout,
-    pub base: plan::Base,
+    pub base: base::Base,
     /// The metric columns of `results.csv`: the keys of `metrics.json` of every checked
     /// scenario (base, axis values, corners), in order of first appearance.
     pub metric_columns: Vec<String>,
@@ -88,8 +90,8 @@ impl Sweep {
             ));
         }
         let layout = Layout::new(&spec, source)?;
-        let base = plan::Base::load(&spec.base, &spec.set, dir, source)?;
-        let checked = plan::check_scenarios(&base, &layout, source)?;
+        let base = base::Base::load(&spec.base, &spec.set, dir, source)?;
+        let checked = base::check_scenarios(&base, &layout, source)?;
         let metric_columns = run::metric_columns(&checked)?;
         for m in &spec.plot_metrics {
             if !metric_columns.contains(m) {
@@ -107,7 +109,7 @@ impl Sweep {
         // scenario on rapier runs at another period).
         let timing = |a: &Axis| {
             let key = |i: usize| match a.path.get(i) {
-                Some(plan::Seg::Key(k)) => Some(k.as_str()),
+                Some(paths::Seg::Key(k)) => Some(k.as_str()),
                 _ => None,
             };
             key(0) == Some("timing")
@@ -136,7 +138,7 @@ impl Sweep {
     }
 
     /// The ticks of case `k` (as its scenario will count them, or the estimate from its TOML,
-    /// [`plan::ticks_of`]).
+    /// [`base::ticks_of`]).
     pub fn ticks(&self, k: u64) -> u64 {
         if let Ticks::Uniform(t) = self.ticks {
             return t;
@@ -145,7 +147,7 @@ impl Sweep {
             Ok(v) => self
                 .base
                 .with(&self.layout.axes, &v)
-                .map_or(0, |t| plan::ticks_of(&t)),
+                .map_or(0, |t| base::ticks_of(&t)),
             Err(_) => 0,
         }
     }
