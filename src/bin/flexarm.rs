@@ -293,7 +293,9 @@ fn main() -> ExitCode {
 
 fn real_main(cli: Cli) -> Result<ExitCode> {
     if cli.common.strict {
-        flexarm::model::urdf::set_strict_geometry();
+        flexarm::scenario::set_urdf_options(flexarm::model::urdf::UrdfOptions {
+            strict_geometry: true,
+        });
     }
     if let Some(n) = cli.common.max_steps {
         flexarm::scenario::override_max_steps(n)?;

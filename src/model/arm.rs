@@ -10,6 +10,7 @@
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use super::params::ArmParams;
+pub use super::shape::{Shape, ShapeDesc};
 
 /// Standard gravity, m/s², along −z of the world frame unless the description says otherwise.
 pub const STANDARD_GRAVITY: f64 = 9.81;
@@ -30,76 +31,6 @@ pub struct BodyDesc {
     /// it), body frame. Only contact scenarios give it to the physics engine; the mass
     /// properties always come from `mass`, `com` and `inertia`.
     pub collision: Vec<ShapeDesc>,
-}
-
-/// A collision shape placed in a body's frame: x_body = xyz + rot · x_shape.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ShapeDesc {
-    pub shape: Shape,
-    /// m, body frame.
-    pub xyz: Vector3<f64>,
-    pub rot: Rotation3<f64>,
-    /// The URDF link the shape was declared on (for messages).
-    pub link: String,
-}
-
-/// URDF geometry, SI units, in the shape's own frame (URDF conventions: a box is centred on
-/// its frame, a cylinder's and a capsule's axis is z, a mesh's vertices are in its frame).
-#[derive(Clone, Debug, PartialEq)]
-pub enum Shape {
-    /// Full edge lengths along x, y, z, m.
-    Box {
-        size: Vector3<f64>,
-    },
-    /// Radius and full length along z, m.
-    Cylinder {
-        radius: f64,
-        length: f64,
-    },
-    /// Radius and the length of the cylindrical part along z, m.
-    Capsule {
-        radius: f64,
-        length: f64,
-    },
-    Sphere {
-        radius: f64,
-    },
-    /// A closed triangle mesh (vertices in m, scale applied) read from `file`.
-    Mesh {
-        file: String,
-        vertices: Vec<Vector3<f64>>,
-        triangles: Vec<[u32; 3]>,
-    },
-}
-
-impl Shape {
-    /// The shape's volume, m³ (a mesh's: the divergence theorem over its triangles, which
-    /// must be closed and outward-oriented).
-    pub fn volume(&self) -> f64 {
-        use std::f64::consts::PI;
-        match self {
-            Shape::Box { size } => size.x * size.y * size.z,
-            Shape::Cylinder { radius, length } => PI * radius * radius * length,
-            Shape::Capsule { radius, length } => {
-                PI * radius * radius * length + 4.0 / 3.0 * PI * radius.powi(3)
-            }
-            Shape::Sphere { radius } => 4.0 / 3.0 * PI * radius.powi(3),
-            Shape::Mesh {
-                vertices,
-                triangles,
-                ..
-            } => {
-                triangles
-                    .iter()
-                    .map(|t| {
-                        let [a, b, c] = t.map(|i| vertices[i as usize]);
-                        a.dot(&b.cross(&c))
-                    })
-                    .sum::<f64>()
-                    / 6.0
-            }
-        }
-    }
 }
 
 impl BodyDesc {

@@ -7,13 +7,15 @@ pub mod arm;
 pub mod generate;
 mod mesh;
 mod params;
+pub mod shape;
 pub mod urdf;
 
 pub use arm::{
-    ArmDescription, BodyDesc, CoulombFriction, Drive, JointDesc, MotorDesc, Shape, ShapeDesc,
-    StageDesc, DEFAULT_COULOMB_VELOCITY,
+    ArmDescription, BodyDesc, CoulombFriction, Drive, JointDesc, MotorDesc, StageDesc,
+    DEFAULT_COULOMB_VELOCITY,
 };
 pub use params::{ArmParams, Coefficients, Disturbance};
+pub use shape::{MassProperties, Shape, ShapeDesc};
 
 /// The SRV02 + rotary flexible joint URDF shipped in `urdf/`, embedded so that the default
 /// scenarios run without any file next to the binary.

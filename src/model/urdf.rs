@@ -35,17 +35,13 @@ pub const FLEXARM_NS: &str = "urn:flexarm:urdf:1";
 /// misalignment.
 const COAXIAL_TOL: f64 = 1e-9;
 
-/// `--strict`: a link whose geometry disagrees with its inertial is an error, not a warning.
-static STRICT_GEOMETRY: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-
-/// Makes every URDF loaded from now on refuse a geometry/inertial mismatch (`flexarm
-/// --strict`) instead of warning. A second call is ignored.
-pub fn set_strict_geometry() {
-    let _ = STRICT_GEOMETRY.set(true);
-}
-
-fn strict_geometry() -> bool {
-    STRICT_GEOMETRY.get().copied().unwrap_or(false)
+/// How the loader treats what it can check but the dynamics do not need.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct UrdfOptions {
+    /// A link whose `<collision>` geometry disagrees with its `<inertial>` by more than
+    /// [`GEOMETRY_TOL`] is an error (`flexarm --strict`) instead of a warning in
+    /// [`ArmDescription::warnings`]. Default `false`: warn.
+    pub strict_geometry: bool,
 }
 
 /// Default |u| limit of a voltage drive, V (Quanser's ±10 V DAC).
@@ -58,14 +54,24 @@ impl ArmDescription {
             .expect("the embedded URDF is valid (checked by tests)")
     }
 
-    /// Loads a URDF file.
+    /// Loads a URDF file with the default [`UrdfOptions`] (a geometry mismatch warns).
     pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        Self::from_urdf_str(&text, &path.display().to_string())
+        Self::from_file_with(path, &UrdfOptions::default())
     }
 
-    /// Parses URDF text; `source` names it in errors.
+    /// Loads a URDF file with `opts`.
+    pub fn from_file_with(path: &Path, opts: &UrdfOptions) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Self::from_urdf_str_with(&text, &path.display().to_string(), opts)
+    }
+
+    /// Parses URDF text with the default [`UrdfOptions`]; `source` names it in errors.
     pub fn from_urdf_str(text: &str, source: &str) -> Result<Self> {
+        Self::from_urdf_str_with(text, source, &UrdfOptions::default())
+    }
+
+    /// Parses URDF text with `opts`; `source` names it in errors.
+    pub fn from_urdf_str_with(text: &str, source: &str, opts: &UrdfOptions) -> Result<Self> {
         let doc = roxmltree::Document::parse(text).map_err(|e| {
             let pos = e.pos();
             // roxmltree reports a truncated file at 1:1; its end is where the fix goes.
@@ -96,7 +102,7 @@ impl ArmDescription {
         let ext = Extensions::read(&xml)?;
         let robot = urdf_rs::read_from_string(text)
             .map_err(|e| Error::urdf(source, "robot", format!("not valid URDF: {e}")))?;
-        Loader::new(&xml, &ext, &robot)?.build()
+        Loader::new(&xml, &ext, &robot)?.build(opts)
     }
 }
 
@@ -868,7 +874,7 @@ where
         })
     }
 
-    fn build(self) -> Result<ArmDescription> {
+    fn build(self, opts: &UrdfOptions) -> Result<ArmDescription> {
         let xml = self.xml;
         let chain = self.chain()?;
         // Each link's shapes, read once (a mesh is a file read).
@@ -927,7 +933,7 @@ where
             }
         }
         let warnings = self.geometry_warnings(&shapes)?;
-        if strict_geometry() {
+        if opts.strict_geometry {
             if let Some(w) = warnings.first() {
                 return Err(Error::urdf(
                     self.source,
@@ -1230,8 +1236,8 @@ where
         Ok(out)
     }
 
-    /// For every link with both `<inertial>` and `<collision>`: parry3d's mass properties of
-    /// the geometry at the link's density (`<flexarm:density>`, or mass / volume) against the
+    /// For every link with both `<inertial>` and `<collision>`: the mass properties of the
+    /// geometry ([`super::shape::mass_properties`]) at the link's density (`<flexarm:density>`, or mass / volume) against the
     /// inertial. A mass, COM or inertia that differs by more than [`GEOMETRY_TOL`] is a warning
     /// naming the link and both values.
     fn geometry_warnings(&self, shapes: &HashMap<&str, Vec<ShapeDesc>>) -> Result<Vec<String>> {
@@ -1255,8 +1261,13 @@ where
                     ),
                 ),
             };
-            let Some((m, c, i)) = crate::plant::geometry::mass_properties(shapes, rho) else {
-                out.push(format!("{}: link '{l}': parry3d cannot compute the mass properties of its <collision> geometry (a mesh that is not closed?); its <inertial> is used as written", self.source));
+            let Some(super::shape::MassProperties {
+                mass: m,
+                com: c,
+                inertia: i,
+            }) = super::shape::mass_properties(shapes, rho)
+            else {
+                out.push(format!("{}: link '{l}': its <collision> geometry encloses no volume (a mesh that is not closed?), so there are no mass properties to check; its <inertial> is used as written", self.source));
                 continue;
             };
             if let Some(diff) = geometry_mismatch(&b, m, &c, &i) {

@@ -1,14 +1,13 @@
 //! The arm's collision geometry as parry3d shapes (parry3d-f64 0.31, the collision library
-//! under rapier3d-f64): the shapes the rapier plant gives its colliders, and their mass
-//! properties, which the URDF loader compares with each link's `<inertial>`. parry's glam types
-//! stay in this file and in `super::rapier`; the API speaks nalgebra and the crate's types.
+//! under rapier3d-f64): the shapes the rapier plant gives its colliders. Their mass properties
+//! are the model's ([`crate::model::shape`]); a test here checks them against parry's. parry's
+//! glam types stay in this file and in `super::rapier`; the API speaks nalgebra and the
+//! crate's types.
 //!
 //! Conventions (URDF): a box is centred on its frame; a cylinder's and a capsule's axis is the
 //! frame's z; parry puts them on y, so they are turned by +90° about x here.
 
-use nalgebra::{Matrix3, Vector3};
 use rapier3d_f64::math::{Pose, Rotation, Vector};
-use rapier3d_f64::parry::mass_properties::MassProperties;
 use rapier3d_f64::parry::shape::SharedShape;
 
 use super::rapier::{rot, v3};
@@ -48,113 +47,122 @@ pub(crate) fn parry_shape(s: &ShapeDesc) -> Option<(Pose, SharedShape)> {
     Some((parry_pose(s), shape))
 }
 
-/// Mass properties of a set of shapes at uniform `density` (kg/m³), body frame: mass (kg),
-/// centre of mass (m) and the inertia tensor about it (kg m²), from parry's per-shape formulas
-/// (box: m(b² + c²)/12 …; cylinder, capsule, ball: the textbook solids; mesh: signed
-/// tetrahedra from its centroid) combined by the parallel-axis theorem. `None` if a shape has
-/// no parry form.
-pub fn mass_properties(
-    shapes: &[ShapeDesc],
-    density: f64,
-) -> Option<(f64, Vector3<f64>, Matrix3<f64>)> {
-    let mut total = MassProperties::default();
-    for s in shapes {
-        let mp = match &s.shape {
-            // parry's trimesh mass properties treat it as a closed solid only through
-            // `from_trimesh` (a TriMesh shape reports zero mass).
-            Shape::Mesh {
-                vertices,
-                triangles,
-                ..
-            } => MassProperties::from_trimesh(
-                density,
-                &vertices.iter().map(v3).collect::<Vec<_>>(),
-                triangles,
-            ),
-            _ => parry_shape(s)?.1.mass_properties(density),
-        };
-        total += mp.transform_by(&parry_pose(s));
-    }
-    let m = total.mass();
-    if !(m > 0.0) {
-        return None;
-    }
-    let c = total.local_com;
-    let i = total.reconstruct_inertia_matrix();
-    let col = |k: usize| Vector3::new(i.col(k).x, i.col(k).y, i.col(k).z);
-    Some((
-        m,
-        Vector3::new(c.x, c.y, c.z),
-        Matrix3::from_columns(&[col(0), col(1), col(2)]),
-    ))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::Rotation3;
+    use crate::model::shape::{mass_properties, MassProperties};
+    use nalgebra::{Matrix3, Rotation3, Vector3};
+    use rapier3d_f64::parry::mass_properties::MassProperties as ParryMass;
 
-    fn at(shape: Shape, xyz: [f64; 3]) -> ShapeDesc {
-        ShapeDesc {
-            shape,
-            xyz: Vector3::from(xyz),
-            rot: Rotation3::identity(),
-            link: "l".into(),
+    /// parry's mass properties of `shapes` at `density`, body frame, as the loader computed
+    /// them before the model had its own: each shape's (a mesh through `from_trimesh`, which
+    /// treats it as a closed solid; a TriMesh shape reports zero mass) moved by its pose and
+    /// summed by parry.
+    fn parry_mass(shapes: &[ShapeDesc], density: f64) -> MassProperties {
+        let mut total = ParryMass::default();
+        for s in shapes {
+            let mp = match &s.shape {
+                Shape::Mesh {
+                    vertices,
+                    triangles,
+                    ..
+                } => ParryMass::from_trimesh(
+                    density,
+                    &vertices.iter().map(v3).collect::<Vec<_>>(),
+                    triangles,
+                ),
+                _ => parry_shape(s).unwrap().1.mass_properties(density),
+            };
+            total += mp.transform_by(&parry_pose(s));
+        }
+        let c = total.local_com;
+        let i = total.reconstruct_inertia_matrix();
+        let col = |k: usize| Vector3::new(i.col(k).x, i.col(k).y, i.col(k).z);
+        MassProperties {
+            mass: total.mass(),
+            com: Vector3::new(c.x, c.y, c.z),
+            inertia: Matrix3::from_columns(&[col(0), col(1), col(2)]),
         }
     }
 
-    /// A box a × b × c at density ρ: m = ρabc, Ixx = m(b² + c²)/12 (cyclic), COM at its
-    /// centre. Tolerance 1e-12 relative: closed forms, a few roundings apart.
+    /// The model's mass properties ([`crate::model::shape`]) are parry's, for every shape kind
+    /// alone and all of them combined, each at a rotated and offset pose. Tolerance 1e-12
+    /// relative (COM against the pose offset, inertia in Frobenius norm): both evaluate the
+    /// same closed forms (a mesh: the same exact tetrahedron sums) in f64, apart only in the
+    /// order of operations and parry's round trip of every tensor through its principal
+    /// moments and a quaternion, each a few 1e-16; a wrong term in a formula is off by ≥ 1e-3.
     #[test]
-    fn box_mass_properties_are_the_box_formula() {
-        let (a, b, c, rho) = (0.3, 0.02, 0.01, 2700.0);
-        let s = at(
+    fn model_mass_properties_are_parrys() {
+        let (a, b, c) = (0.1, 0.2, 0.05);
+        // A tetrahedron with outward-oriented faces, off its frame's origin.
+        let tetra = Shape::Mesh {
+            file: "tetra.obj".into(),
+            vertices: [[0.0, 0.0, 0.0], [a, 0.0, 0.0], [0.0, b, 0.0], [0.0, 0.0, c]]
+                .map(|p| Vector3::from(p) + Vector3::new(0.02, -0.01, 0.03))
+                .to_vec(),
+            triangles: vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
+        };
+        let kinds = [
             Shape::Box {
-                size: Vector3::new(a, b, c),
+                size: Vector3::new(0.3, 0.02, 0.01),
             },
-            [0.15, 0.0, 0.0],
-        );
-        let (m, com, i) = mass_properties(&[s], rho).unwrap();
-        let want_m = rho * a * b * c;
-        assert!((m - want_m).abs() < 1e-12 * want_m);
-        assert!((com - Vector3::new(0.15, 0.0, 0.0)).norm() < 1e-15);
-        let want = [b * b + c * c, a * a + c * c, a * a + b * b].map(|v| want_m * v / 12.0);
-        for k in 0..3 {
-            assert!((i[(k, k)] - want[k]).abs() < 1e-12 * want[k], "{k}: {i}");
-        }
-        assert!(i[(0, 1)].abs() < 1e-18 && i[(0, 2)].abs() < 1e-18);
-    }
-
-    /// A URDF cylinder's axis is z: Izz = m r²/2, Ixx = Iyy = m(3r² + L²)/12.
-    #[test]
-    fn cylinder_axis_is_urdf_z() {
-        let (r, l, rho) = (0.02, 0.1, 1000.0);
-        let s = at(
+            Shape::Sphere { radius: 0.015 },
             Shape::Cylinder {
-                radius: r,
-                length: l,
+                radius: 0.02,
+                length: 0.1,
             },
-            [0.0; 3],
-        );
-        let (m, _, i) = mass_properties(&[s], rho).unwrap();
-        let want_m = rho * std::f64::consts::PI * r * r * l;
-        assert!((m - want_m).abs() < 1e-12 * want_m);
-        assert!((i[(2, 2)] - want_m * r * r / 2.0).abs() < 1e-10 * i[(2, 2)]);
-        let ixx = want_m * (3.0 * r * r + l * l) / 12.0;
-        assert!((i[(0, 0)] - ixx).abs() < 1e-10 * ixx);
-    }
-
-    /// Two shapes combine by the parallel-axis theorem: two unit spheres' worth of mass at
-    /// ±d on x have Iyy = 2(2/5 m r² + m d²).
-    #[test]
-    fn shapes_combine_by_parallel_axis() {
-        let (r, d, rho) = (0.01, 0.1, 1000.0);
-        let s = |x| at(Shape::Sphere { radius: r }, [x, 0.0, 0.0]);
-        let (m, com, i) = mass_properties(&[s(d), s(-d)], rho).unwrap();
-        let m1 = rho * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
-        assert!((m - 2.0 * m1).abs() < 1e-12 * m);
-        assert!(com.norm() < 1e-15);
-        let iyy = 2.0 * (0.4 * m1 * r * r + m1 * d * d);
-        assert!((i[(1, 1)] - iyy).abs() < 1e-10 * iyy);
+            Shape::Capsule {
+                radius: 0.01,
+                length: 0.08,
+            },
+            tetra,
+        ];
+        let shapes: Vec<ShapeDesc> = kinds
+            .into_iter()
+            .enumerate()
+            .map(|(k, shape)| {
+                let k = k as f64;
+                ShapeDesc {
+                    shape,
+                    xyz: Vector3::new(0.1 + 0.05 * k, -0.03 * k, 0.02),
+                    rot: Rotation3::from_euler_angles(0.3 + k, -0.7, 1.1 * k),
+                    link: "l".into(),
+                }
+            })
+            .collect();
+        let rho = 2700.0;
+        let check = |set: &[ShapeDesc], what: &str| {
+            let want = parry_mass(set, rho);
+            let got = mass_properties(set, rho).unwrap();
+            let rel = |d: f64, scale: f64| d / scale;
+            assert!(
+                rel((got.mass - want.mass).abs(), want.mass) < 1e-12,
+                "{what}: mass {} vs parry {}",
+                got.mass,
+                want.mass
+            );
+            assert!(
+                rel((got.com - want.com).norm(), want.com.norm()) < 1e-12,
+                "{what}: COM {} vs parry {}",
+                got.com,
+                want.com
+            );
+            assert!(
+                rel((got.inertia - want.inertia).norm(), want.inertia.norm()) < 1e-12,
+                "{what}: inertia {} vs parry {}",
+                got.inertia,
+                want.inertia
+            );
+        };
+        for s in &shapes {
+            check(
+                std::slice::from_ref(s),
+                &format!("{:?}", s.shape)
+                    .chars()
+                    .take(12)
+                    .collect::<String>(),
+            );
+        }
+        check(&shapes, "all five");
     }
 }

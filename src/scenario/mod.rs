@@ -45,6 +45,23 @@ pub fn override_max_steps(n: f64) -> Result<()> {
         .map_err(|_| Error::Usage("--max-steps: given twice".into()))
 }
 
+/// The command line's `--strict`: the options every scenario resolved afterwards loads its
+/// `plant.urdf` with (default: a geometry mismatch warns).
+static URDF_OPTIONS: std::sync::OnceLock<crate::model::urdf::UrdfOptions> =
+    std::sync::OnceLock::new();
+
+/// Sets, for the rest of the process, the [`UrdfOptions`](crate::model::urdf::UrdfOptions)
+/// every scenario resolved from now on loads its URDF with (`flexarm --strict`). A second call
+/// is ignored.
+pub fn set_urdf_options(opts: crate::model::urdf::UrdfOptions) {
+    let _ = URDF_OPTIONS.set(opts);
+}
+
+/// The options set by [`set_urdf_options`], or the defaults.
+fn urdf_options() -> crate::model::urdf::UrdfOptions {
+    URDF_OPTIONS.get().copied().unwrap_or_default()
+}
+
 /// A scenario ready to run: its spec (every default filled) and the objects built from it.
 pub struct Scenario {
     pub spec: ScenarioSpec,

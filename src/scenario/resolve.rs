@@ -222,14 +222,14 @@ fn resolve_arm(plant: &mut PlantSpec, c: &Check, dir: &Path) -> Result<ArmDescri
     if !p.exists() {
         // An embedded scenario run away from the project finds its arm in the binary.
         if let Some((name, text)) = crate::embedded::urdf(&p) {
-            return ArmDescription::from_urdf_str(text, &name);
+            return ArmDescription::from_urdf_str_with(text, &name, &super::urdf_options());
         }
         return Err(c.bad(
             "plant.urdf",
             format!("'{}' not found (looked at {}); give a path relative to the scenario file, or \"builtin\"", plant.urdf, p.display()),
         ));
     }
-    let arm = ArmDescription::from_file(&p)?;
+    let arm = ArmDescription::from_file_with(&p, &super::urdf_options())?;
     if let Ok(abs) = p.canonicalize() {
         plant.urdf = abs.display().to_string();
     }
