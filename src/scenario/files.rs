@@ -12,35 +12,18 @@ pub const DEFAULT_SCENARIOS: [&str; 2] =
     ["scenarios/paper_sine.toml", "scenarios/paper_square.toml"];
 
 /// A TOML parse error of `text` (from `source`) as a scenario error naming the dotted key and
-/// the line where the parser stopped (`controller.gains.c1 (line 12)`), or the line alone when
-/// no key is written there.
+/// the line where the parser stopped (`controller.gains.c1 (line 12)`; on a line without a key
+/// its table, `controller (line 3)`), or the line alone before any key or table
+/// ([`crate::error::toml_key_at`]).
 pub fn toml_error(text: &str, source: &str, e: &toml::de::Error) -> Error {
     let line = crate::text::toml_error_line(text, e);
-    let field = line.map_or("file".to_string(), |l| match toml_key_at(text, l) {
-        Some(key) => format!("{key} (line {l})"),
-        None => format!("line {l}"),
+    let field = line.map_or("file".to_string(), |l| {
+        match crate::error::toml_key_at(text, l, &[]) {
+            Some(key) => format!("{key} (line {l})"),
+            None => format!("line {l}"),
+        }
     });
     Error::scenario(source, &field, e.message().trim().to_string())
-}
-
-/// The dotted key (`table.key`) written on 1-based line `line` of a TOML text, found from the
-/// line's `key =` and the nearest table header above it; `None` if the line holds no key.
-fn toml_key_at(text: &str, line: usize) -> Option<String> {
-    let lines: Vec<&str> = text.lines().collect();
-    let here = lines.get(line.checked_sub(1)?)?.trim();
-    let key = here.split_once('=')?.0.trim().trim_matches('"');
-    if key.is_empty() || key.starts_with('[') || key.starts_with('#') {
-        return None;
-    }
-    let table = lines[..line - 1]
-        .iter()
-        .rev()
-        .map(|l| l.trim())
-        .find(|l| l.starts_with('['));
-    Some(match table {
-        Some(h) => format!("{}.{key}", h.trim_matches(|c| c == '[' || c == ']').trim()),
-        None => key.to_string(),
-    })
 }
 
 /// Collects scenario files: files as given, folders expanded to their `*.toml` (sorted).

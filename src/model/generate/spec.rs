@@ -241,7 +241,7 @@ impl ArmSpec {
                 .span()
                 .map(|s| {
                     let line = text[..s.start.min(text.len())].matches('\n').count() + 1;
-                    spec_key_at(text, line)
+                    crate::error::toml_key_at(text, line, &["stage"])
                         .map_or(format!("line {line}"), |k| format!("{k} (line {line})"))
                 })
                 .unwrap_or_else(|| "file".into());
@@ -253,40 +253,5 @@ impl ArmSpec {
         })?;
         spec.stages_checked(source)?;
         Ok(spec)
-    }
-}
-
-/// The dotted key on 1-based line `line` of a spec, with the `[[stage]]` table counted:
-/// `stage[2].motor.kt`.
-fn spec_key_at(text: &str, line: usize) -> Option<String> {
-    let lines: Vec<&str> = text.lines().collect();
-    let here = lines.get(line.checked_sub(1)?)?.trim();
-    let key = here
-        .split_once('=')
-        .map(|(k, _)| k.trim().trim_matches('"').to_string())
-        .filter(|k| !k.is_empty() && !k.starts_with('#') && !k.starts_with('['));
-    let above = &lines[..line - 1];
-    let stage_n = above
-        .iter()
-        .filter(|l| l.trim().starts_with("[[stage]]"))
-        .count()
-        + usize::from(here.starts_with("[[stage]]"));
-    let header = above
-        .iter()
-        .rev()
-        .map(|l| l.trim())
-        .find(|l| l.starts_with('['))
-        .map(|h| h.trim_matches(|c| c == '[' || c == ']').trim().to_string());
-    let table = match header.as_deref() {
-        Some(h) if h == "stage" || h.starts_with("stage.") => {
-            Some(h.replacen("stage", &format!("stage[{stage_n}]"), 1))
-        }
-        other => other.map(str::to_string),
-    };
-    match (table, key) {
-        (Some(t), Some(k)) => Some(format!("{t}.{k}")),
-        (None, Some(k)) => Some(k),
-        (Some(t), None) => Some(t),
-        (None, None) => None,
     }
 }
