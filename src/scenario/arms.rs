@@ -64,10 +64,11 @@ impl ArmCache {
         if urdf == BUILTIN_URDF {
             return Ok(new(ArmDescription::srv02(), urdf.to_string()));
         }
+        let opts = super::urdf_options();
         if !p.exists() {
             if let Some((name, text)) = crate::embedded::urdf(p) {
                 return Ok(new(
-                    ArmDescription::from_urdf_str(text, &name)?,
+                    ArmDescription::from_urdf_str_with(text, &name, &opts)?,
                     urdf.to_string(),
                 ));
             }
@@ -77,12 +78,15 @@ impl ArmCache {
             ));
         }
         let Ok(abs) = p.canonicalize() else {
-            return Ok(new(ArmDescription::from_file(p)?, urdf.to_string()));
+            return Ok(new(
+                ArmDescription::from_file_with(p, &opts)?,
+                urdf.to_string(),
+            ));
         };
         let abs = abs.display().to_string();
         if let Some((_, l)) = loaded.iter().find(|(_, l)| l.urdf == abs) {
             return Ok(l.clone());
         }
-        Ok(new(ArmDescription::from_file(p)?, abs))
+        Ok(new(ArmDescription::from_file_with(p, &opts)?, abs))
     }
 }
