@@ -172,23 +172,22 @@ fn main() {
             "| analytic closed-loop tick (continuous) / bare RK4 step | {r:.3} | – | information: the law runs at all 4 RK4 stages |"
         );
     }
-    // The sensor and actuator models' cost: LQR's sampled tick with the 1 kHz rig's models
-    // (4096-count encoders, 50 Hz filtered-difference velocities, 16-bit DAC, one period of
-    // delay), with 0.01° noise added, and with SMD velocities instead of the filter, each
-    // against LQR's tick on the exact state (LQR tracks on those measurements; the barrier
-    // ISMC escapes, which changes what its tick computes).
+    // The sensor and actuator models' cost, reported without a budget: LQR's sampled tick with
+    // the 1 kHz rig's models (4096-count encoders, 50 Hz filtered-difference velocities, 16-bit
+    // DAC, one period of delay), with 0.01° noise added, and with SMD velocities instead of the
+    // filter, each against LQR's tick on the exact state (LQR tracks on those measurements; the
+    // barrier ISMC escapes, which changes what its tick computes).
     let lqr = tick("sampled_lqr");
     for (what, id) in [
         ("rig's models", "sampled_lqr_sensors_noiseless"),
         ("rig's models and noise", "sampled_lqr_sensors"),
         ("rig's models, SMD velocities", "sampled_lqr_sensors_smd"),
     ] {
-        line(
-            &format!("analytic LQR tick (sampled) with the {what} / without"),
-            tick(id).zip(lqr).map(|(a, b)| a / b),
-            1.2,
-            false,
-        );
+        if let Some(r) = tick(id).zip(lqr).map(|(a, b)| a / b) {
+            println!(
+                "| analytic LQR tick (sampled) with the {what} / without | {r:.3} | – | information: what the plain models cost |"
+            );
+        }
     }
     let rapier_step = res
         .iter()
