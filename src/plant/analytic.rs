@@ -3,7 +3,6 @@
 use super::{OdePlant, Plant, State};
 use crate::error::Result;
 use crate::model::{Coefficients, Disturbance};
-use crate::numerics::sine::SineGrid;
 use crate::numerics::{rk4_step, TimeMemo};
 
 /// The 4-state model with the *true* coefficients of the simulated arm:
@@ -13,20 +12,13 @@ use crate::numerics::{rk4_step, TimeMemo};
 /// ẋ3 = x4
 /// ẋ4 = b1 (x1 − x3 − α0) + dh (x2 − x4) − F1 x4 + F2 Vm
 /// ```
-/// (x = [y, ẏ, θ, θ̇] in rad, rad/s; Vm in V; TL in rad/s²; coefficients in [`Coefficients`]).
-/// With Coulomb friction on the motor joint ([`AnalyticPlant::with_coulomb`]) the last row
-/// gains −(Fc/Jeq) tanh(x4/ωs) (rad/s², [`crate::model::CoulombFriction`]).
-/// Each call to [`Plant::advance`] takes `substeps` classical RK4 steps with Vm held and TL
-/// evaluated at the RK4 stage times; the global error is O(h⁴), h = dt/substeps.
-///
-/// On a tick grid (a call from t0 = k·dt, as the sampled loop makes them) the stage times are
-/// the points m·h/2 of one uniform grid, and TL there is A sin θ_m by exact angle addition
-/// ([`SineGrid`]): three products and a sum per new stage time instead of a libm `sin`, the end
-/// of one step reused as the start of the next. The grid (256 `sin_cos`) is rebuilt when the
-/// step h changes, so a caller alternating between step sizes pays that at every change. It
-/// equals the direct A sin(ω t + φ) to round-off, not in every bit (the direct argument is
-/// itself rounded; `tl_on_the_stage_grid_is_the_direct_sine`). Any other call evaluates TL
-/// directly.
+/// (x = [y, ẏ, θ, θ̇] in rad, rad/s; Vm in V; TL(t) = A sin(ω t + φ) in rad/s², [`Disturbance`];
+/// coefficients in [`Coefficients`]). With Coulomb friction on the motor joint
+/// ([`AnalyticPlant::with_coulomb`]) the last row gains −(Fc/Jeq) tanh(x4/ωs) (rad/s²,
+/// [`crate::model::CoulombFriction`]). Each call to [`Plant::advance`] takes `substeps` classical
+/// RK4 steps ([`rk4_step`]) of [`OdePlant::derivative`] with Vm held and TL evaluated at the RK4
+/// stage times (once for the two middle stages, which share t + h/2); the global error is
+/// O(h⁴), h = dt/substeps.
 #[derive(Clone, Debug)]
 pub struct AnalyticPlant {
     coeff: Coefficients,
@@ -35,50 +27,8 @@ pub struct AnalyticPlant {
     /// Fc/Jeq (rad/s²) and ωs (rad/s) of the motor joint's Coulomb friction; Fc/Jeq = 0: none.
     coulomb: (f64, f64),
     x: State,
-    /// TL at the last time [`OdePlant::derivative`] asked for it.
+    /// TL at the last time [`AnalyticPlant::rate`] asked for it.
     tl_memo: TimeMemo<f64>,
-    /// TL on the stage grid of tick-aligned calls (built at the first such call).
-    tl_grid: Option<TlGrid>,
-    /// The frictionless model's RK4 step as an affine map (built at the first call for its h).
-    map: Option<Rk4Map>,
-}
-
-/// TL = A sin θ_m on the half-step grid m·h/2 (θ_m = ω m h/2 + φ), and the last value given.
-#[derive(Clone, Debug)]
-struct TlGrid {
-    /// A, rad/s².
-    amplitude: f64,
-    grid: SineGrid,
-    last: (u64, f64),
-    /// The tick k of the last call (`u64::MAX` before the first).
-    tick: u64,
-}
-
-impl TlGrid {
-    #[inline]
-    fn at(&mut self, m: u64) -> f64 {
-        if self.last.0 != m {
-            self.last = (m, self.amplitude * self.grid.sin(m));
-        }
-        self.last.1
-    }
-
-    /// TL at the stage times of the RK4 step whose start is grid point m: m, m + 1, m + 2.
-    #[inline(always)]
-    fn stages(&mut self, m: u64) -> [f64; 3] {
-        [self.at(m), self.at(m + 1), self.at(m + 2)]
-    }
-
-    /// The tick after the last one, if t0 is its time (one product instead of a division: the
-    /// sampled loop's case), and it becomes the last one.
-    #[inline(always)]
-    fn follows(&mut self, t0: f64, dt: f64) -> Option<u64> {
-        let next = self.tick.wrapping_add(1);
-        (next as f64 * dt == t0).then(|| {
-            self.tick = next;
-            next
-        })
-    }
 }
 
 impl AnalyticPlant {
@@ -91,8 +41,6 @@ impl AnalyticPlant {
             coulomb: (0.0, 1.0),
             x: State::zeros(),
             tl_memo: TimeMemo::new(),
-            tl_grid: None,
-            map: None,
         }
     }
 
@@ -123,34 +71,30 @@ impl AnalyticPlant {
     /// at the same time share one evaluation of it.
     #[inline]
     pub fn derivative_with_tl(&self, x: &State, vm: f64, tl: f64) -> State {
-        let d = self.frictionless(x, vm, tl);
-        if self.coulomb.0 != 0.0 {
-            self.with_coulomb_term(d, x)
-        } else {
-            d
-        }
-    }
-
-    /// The model without the Coulomb term (the paper's Eq. 9).
-    #[inline(always)]
-    fn frictionless(&self, x: &State, vm: f64, tl: f64) -> State {
         let c = &self.coeff;
         let alpha = x[0] - x[2] - c.rest;
         let alpha_dot = x[1] - x[3];
-        State::new(
+        let mut d = State::new(
             x[1],
             c.a1 * alpha - c.df_link * alpha_dot + tl,
             x[3],
             c.b1 * alpha + c.df_hub * alpha_dot - c.f1 * x[3] + c.f2 * vm,
-        )
+        );
+        let (fc, ws) = self.coulomb;
+        if fc != 0.0 {
+            d[3] -= fc * (x[3] / ws).tanh();
+        }
+        d
     }
 
-    /// ẋ4 − (Fc/Jeq) tanh(x4/ωs).
-    #[inline(always)]
-    fn with_coulomb_term(&self, mut d: State, x: &State) -> State {
-        let (fc, ws) = self.coulomb;
-        d[3] -= fc * (x[3] / ws).tanh();
-        d
+    /// ẋ = f(t, x, Vm) with TL(t) memoised over consecutive calls at the same t (the two middle
+    /// RK4 stages): the right-hand side both [`Plant::advance`] and [`OdePlant::derivative`]
+    /// integrate.
+    #[inline]
+    fn rate(&mut self, t: f64, x: &State, vm: f64) -> State {
+        let d = self.disturbance;
+        let tl = self.tl_memo.get(t, |t| d.accel(t));
+        self.derivative_with_tl(x, vm, tl)
     }
 }
 
@@ -174,205 +118,21 @@ impl Plant for AnalyticPlant {
 
     fn advance(&mut self, t0: f64, dt: f64, u: &[f64]) -> Result<()> {
         let vm = u[0];
-        if let Some(x) = self.next_tick_step(t0, dt, vm) {
-            self.x = x;
-            return Ok(());
-        }
         let h = dt / self.substeps as f64;
-        let grid = self.stage_grid(t0, dt, h);
-        // The friction test once per call: without friction the model is affine and its RK4
-        // step is the precomputed map.
-        let coulomb = self.coulomb.0 != 0.0;
-        if !coulomb && self.map.as_ref().map(|m| m.h) != Some(h) {
-            self.map = Some(Rk4Map::new(&self.coeff, h));
-        }
-        for i in 0..self.substeps as u64 {
-            let t = t0 + i as f64 * h;
-            let tl = self.tl_at_stages(t, h, grid.map(|m0| m0 + 2 * i));
-            self.x = match &self.map {
-                Some(map) if !coulomb => map.step(&self.x, vm, tl),
-                _ => self.rk4_with_coulomb(t, h, vm, tl),
-            };
+        for i in 0..self.substeps {
+            let (t, x) = (t0 + i as f64 * h, self.x);
+            self.x = rk4_step(t, &x, h, |t, x| self.rate(t, x, vm));
         }
         Ok(())
-    }
-}
-
-/// Classical RK4's step of the frictionless model as the affine map it is (paper Eq. 9 is
-/// linear in x with the forcing w(t) = B Vm + E TL(t) + c):
-/// ```text
-/// ẋ = A x + w(t),   A = [[0, 1, 0, 0], [a1, −dℓ, −a1, dℓ], [0, 0, 0, 1], [b1, dh, −b1, −dh − F1]],
-/// B = (0, 0, 0, F2),  E = (0, 1, 0, 0),  c = (0, −a1 α0, 0, −b1 α0)
-/// x⁺ = x + (D x + qv Vm + q0 TL(t) + qm TL(t + h/2) + q1 TL(t + h) + qc)
-/// ```
-/// (x in rad, rad/s; Vm in V; TL in rad/s²; coefficients in [`Coefficients`]). D (4×4) and the
-/// q vectors are RK4's own increment h/6 (k1 + 2k2 + 2k3 + k4) (`crate::numerics`) applied to
-/// the unit states and unit forcings: the same polynomial in hA as the stage-by-stage step, so
-/// the same method, evaluated with a dependency chain of five operations instead of four
-/// stages of them. The increment is kept apart from x (D, not I + D) so that its small entries
-/// (h² a1/2 ≈ 2e-8 at h = 1e-5 s) keep full relative precision; the step then rounds like the
-/// stage form, to a few ulp of the increment (`affine_map_is_the_stage_by_stage_rk4`).
-#[derive(Clone, Debug)]
-struct Rk4Map {
-    /// The step h it was built for, s.
-    h: f64,
-    /// D's columns (dimensionless in each consistent pair of units, e.g. rad per rad).
-    d: [State; 4],
-    /// The increment per volt of Vm (rad/V, rad s⁻¹/V).
-    qv: State,
-    /// The increments per rad/s² of TL at t, t + h/2 and t + h (rad s², rad s).
-    q0: State,
-    qm: State,
-    q1: State,
-    /// The constant forcing's increment (rad, rad/s).
-    qc: State,
-}
-
-impl Rk4Map {
-    fn new(c: &Coefficients, h: f64) -> Self {
-        #[rustfmt::skip]
-        let a = nalgebra::Matrix4::new(
-            0.0,  1.0,         0.0,   0.0,
-            c.a1, -c.df_link,  -c.a1, c.df_link,
-            0.0,  0.0,         0.0,   1.0,
-            c.b1, c.df_hub,    -c.b1, -c.df_hub - c.f1,
-        );
-        // RK4's increment for ẋ = A x + w with w = w0, wm, wm, w1 at the four stages.
-        let inc = |x: State, w0: State, wm: State, w1: State| {
-            let k1 = a * x + w0;
-            let k2 = a * (x + k1 * (0.5 * h)) + wm;
-            let k3 = a * (x + k2 * (0.5 * h)) + wm;
-            let k4 = a * (x + k3 * h) + w1;
-            (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
-        };
-        let (z, e) = (State::zeros(), State::new(0.0, 1.0, 0.0, 0.0));
-        let b = State::new(0.0, 0.0, 0.0, c.f2);
-        let cst = State::new(0.0, -c.a1 * c.rest, 0.0, -c.b1 * c.rest);
-        Rk4Map {
-            h,
-            d: [0, 1, 2, 3].map(|i| inc(State::ith(i, 1.0), z, z, z)),
-            qv: inc(z, b, b, b),
-            q0: inc(z, e, z, z),
-            qm: inc(z, z, e, z),
-            q1: inc(z, z, z, e),
-            qc: inc(z, cst, cst, cst),
-        }
-    }
-
-    /// x⁺ from x with Vm held and TL = `tl` at t, t + h/2 and t + h (the type's doc).
-    #[inline(always)]
-    fn step(&self, x: &State, vm: f64, tl: [f64; 3]) -> State {
-        // The forcing does not depend on x: off the step's dependency chain.
-        let f = self.qc + self.qv * vm + self.q0 * tl[0] + self.qm * tl[1] + self.q1 * tl[2];
-        let d = &self.d;
-        let dx = (d[0] * x[0] + d[1] * x[1]) + (d[2] * x[2] + d[3] * x[3]);
-        x + (dx + f)
-    }
-}
-
-impl AnalyticPlant {
-    /// The sampled loop's call, without the general path's tests: one frictionless RK4 step
-    /// (substeps = 1) by the map already built for this dt, from the tick after the last one on
-    /// the stage grid (or without a disturbance). `None` for any other call.
-    #[inline(always)]
-    fn next_tick_step(&mut self, t0: f64, dt: f64, vm: f64) -> Option<State> {
-        let AnalyticPlant {
-            map,
-            tl_grid,
-            substeps,
-            coulomb,
-            disturbance,
-            x,
-            ..
-        } = self;
-        let map = map.as_ref()?;
-        if *substeps != 1 || coulomb.0 != 0.0 || map.h != dt {
-            return None;
-        }
-        let tl = if disturbance.amplitude == 0.0 {
-            [0.0; 3]
-        } else {
-            let g = tl_grid.as_mut()?;
-            if g.grid.step() != 0.5 * dt {
-                return None;
-            }
-            let k = g.follows(t0, dt)?;
-            g.stages(2 * k)
-        };
-        Some(map.step(x, vm, tl))
-    }
-
-    /// One stage-by-stage RK4 step from (t, x) of the model with Coulomb friction, TL = `tl` at
-    /// t, t + h/2 (both middle stages) and t + h. Not inlined: the frictionless step stays lean.
-    #[inline(never)]
-    fn rk4_with_coulomb(&self, t: f64, h: f64, vm: f64, tl: [f64; 3]) -> State {
-        let tls = [tl[0], tl[1], tl[1], tl[2]];
-        let mut stage = 0;
-        rk4_step(t, &self.x, h, |_, x| {
-            stage += 1;
-            self.with_coulomb_term(self.frictionless(x, vm, tls[stage - 1]), x)
-        })
-    }
-
-    /// TL at the stage times t, t + h/2 and t + h of one RK4 step: 0 without a disturbance,
-    /// from the stage grid at its index `m` of t, or directly.
-    #[inline(always)]
-    fn tl_at_stages(&mut self, t: f64, h: f64, m: Option<u64>) -> [f64; 3] {
-        let d = &self.disturbance;
-        if d.amplitude == 0.0 {
-            return [0.0; 3];
-        }
-        match (m, self.tl_grid.as_mut()) {
-            (Some(m), Some(g)) => g.stages(m),
-            _ => [d.accel(t), d.accel(t + 0.5 * h), d.accel(t + h)],
-        }
-    }
-
-    /// The first stage-grid index 2·substeps·k of a call from t0 = k·dt exactly (the sampled
-    /// loop's ticks), with the grid of spacing h/2 built or rebuilt for it; `None` for a call
-    /// off the tick grid.
-    fn stage_grid(&mut self, t0: f64, dt: f64, h: f64) -> Option<u64> {
-        if self.disturbance.amplitude == 0.0 {
-            return None;
-        }
-        let step = 0.5 * h;
-        if self.tl_grid.as_ref().map(|g| g.grid.step()) != Some(step) {
-            let d = &self.disturbance;
-            self.tl_grid = Some(TlGrid {
-                amplitude: d.amplitude,
-                grid: SineGrid::new(d.omega, step, d.phase),
-                last: (u64::MAX, 0.0),
-                tick: u64::MAX,
-            });
-        }
-        let g = self.tl_grid.as_mut().expect("built above");
-        let k = match g.follows(t0, dt) {
-            Some(k) => k,
-            None => {
-                // Any other tick by a division, kept only if exact.
-                if !(t0 >= 0.0 && dt > 0.0) {
-                    return None;
-                }
-                let k = (t0 / dt + 0.5) as u64;
-                if k as f64 * dt != t0 {
-                    return None;
-                }
-                g.tick = k;
-                k
-            }
-        };
-        Some(2 * self.substeps as u64 * k)
     }
 }
 
 impl OdePlant for AnalyticPlant {
     #[inline(always)]
     fn derivative(&mut self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) {
-        let d = self.disturbance;
-        let tl = self.tl_memo.get(t, |t| d.accel(t));
         let xs: &[f64; 4] = x[..4].try_into().expect("4 states");
         let dx: &mut [f64; 4] = (&mut dx[..4]).try_into().expect("4 rates");
-        *dx = self.derivative_with_tl(&State::from(*xs), u[0], tl).into();
+        *dx = self.rate(t, &State::from(*xs), u[0]).into();
     }
 }
 
@@ -405,91 +165,15 @@ mod tests {
         }
     }
 
-    /// The affine map is the stage-by-stage RK4 step of the same model (written out here as
-    /// `rk4_step` on [`AnalyticPlant::frictionless`], an independent evaluation) over 2000 seeded
-    /// random states, voltages and TL stage values at h = 1e-5, 1e-4 and 1e-3 s, with the rest
-    /// angle α0 and the flex damping ≠ 0 so the constant term and every entry of A are
-    /// exercised. Both round the same exact polynomial differently: each step's result may
-    /// differ by an ulp of x⁺ plus a few ulp of the increment's terms, whose scale is h·Σ|k|
-    /// (the stage rates); 2ε|x⁺| + 64ε h Σ|k| holds that with room, while a wrong coefficient
-    /// (one term of the polynomial missing) would be off by (h|λ|)ⁿ|x|/n! ≥ 1e-12 relative at
-    /// h = 1e-3 s.
-    #[test]
-    fn affine_map_is_the_stage_by_stage_rk4() {
-        let c = with_rest_and_damping(0.013, 3.0, 5.0);
-        let p = AnalyticPlant::new(c, Disturbance::NONE, 1);
-        let mut rng = crate::numerics::rng::SplitMix64::stream(7, 0, 0);
-        let mut u = || 2.0 * rng.uniform() - 1.0;
-        for h in [1e-5, 1e-4, 1e-3] {
-            let map = Rk4Map::new(&c, h);
-            for _ in 0..2000 {
-                let x = State::new(u(), 10.0 * u(), u(), 10.0 * u());
-                let (vm, tl) = (10.0 * u(), [u(), u(), u()]);
-                let tls = [tl[0], tl[1], tl[1], tl[2]];
-                let (mut stage, mut scale) = (0, 0.0);
-                let want = rk4_step(0.0, &x, h, |_, x| {
-                    let k = p.frictionless(x, vm, tls[stage]);
-                    stage += 1;
-                    scale += h * k.amax();
-                    k
-                });
-                let got = map.step(&x, vm, tl);
-                for i in 0..4 {
-                    let tol = 2.0 * f64::EPSILON * want[i].abs() + 64.0 * f64::EPSILON * scale;
-                    assert!(
-                        (got[i] - want[i]).abs() <= tol,
-                        "h = {h}, x = {x:?}: element {i}: {} vs {} (tol {tol:e})",
-                        got[i],
-                        want[i]
-                    );
-                }
-            }
-        }
-    }
-
-    /// TL on the stage grid (a call from t0 = k·dt) equals the direct A sin(ω t + φ) at the
-    /// three stage times of every step over 1e6 steps at dt = 1e-5 s, within A (|θ| + 8) ε: the
-    /// direct call's argument θ = ω t + φ is rounded to |θ| ε and the angle addition adds a
-    /// few ulp of 1 ([`SineGrid`]). A grid off by one half-step would be off by A ω dt/2 ≈ 1e-6.
-    #[test]
-    fn tl_on_the_stage_grid_is_the_direct_sine() {
-        let c = ArmParams::paper().coefficients();
-        let d = Disturbance {
-            amplitude: 0.35,
-            omega: 0.63,
-            phase: 0.4,
-        };
-        let mut p = AnalyticPlant::new(c, d, 1);
-        let dt = 1e-5;
-        for k in 0..1_000_000u64 {
-            let t = k as f64 * dt;
-            let m = p
-                .stage_grid(t, dt, dt)
-                .expect("a tick-aligned call is on the grid");
-            assert_eq!(m, 2 * k);
-            let got = p.tl_at_stages(t, dt, Some(m));
-            for (g, ts) in got.iter().zip([t, t + 0.5 * dt, t + dt]) {
-                let th = d.omega * ts + d.phase;
-                let tol = d.amplitude * (th.abs() + 8.0) * f64::EPSILON;
-                assert!(
-                    (g - d.accel(ts)).abs() <= tol,
-                    "k = {k}: {g} vs {}",
-                    d.accel(ts)
-                );
-            }
-        }
-        // Off the tick grid the plant evaluates TL directly.
-        assert_eq!(p.stage_grid(0.5 * dt, dt, dt), None);
-    }
-
-    /// `advance`, whichever path it takes (the sampled loop's next-tick step, the stage grid
-    /// after a jump, the direct TL off the grid, substeps > 1, Coulomb friction), is the
-    /// stage-by-stage RK4 step of `derivative` with TL(t) evaluated directly at the stage times:
-    /// every call of a sequence with resets, a clone restarted at another tick, dt changes at
-    /// t0 ≠ 0 and back, an off-grid t0 and an accumulated t += dt. Tolerance 1e-9 of the
-    /// step's increment |x⁺ − x|: both sides round the same method (a few ulp of x, i.e. ~1e-12
-    /// of an increment here), while a stage-grid index off by one half-step moves TL by
-    /// A ω dt/2 and the increment by ≥ 1e-7 of itself.
+    /// `advance` is classical RK4 of the type's equations with TL(t) = A sin(ω t + φ) at the
+    /// stage times, the reference written out here term by term from the type's doc (an
+    /// evaluation independent of `derivative_with_tl`): every call of a sequence with resets,
+    /// a clone restarted at another tick, dt changes at t0 ≠ 0 and back, an off-tick t0, an
+    /// accumulated t += dt, substeps 1 and 3, with and without Coulomb friction. Tolerance
+    /// 1e-9 of the step's increment |x⁺ − x|: the two sides may group the sums differently (a
+    /// few ulp of x, ~1e-12 of an increment here), while TL at a stage time off by h/2 moves
+    /// the increment by ≥ 1e-7 of itself (A ω h/2 with ω = 630 rad/s), and a missing or wrong
+    /// term by far more.
     #[test]
     fn advance_is_rk4_of_the_derivative_on_every_path() {
         let c = with_rest_and_damping(0.01, 2.0, 1.0);
@@ -509,18 +193,26 @@ mod tests {
                 if coulomb {
                     p = p.with_coulomb(friction, 0.0018);
                 }
-                let reference = p.clone();
                 let check = |p: &mut AnalyticPlant, t0: f64, dt: f64, vm: f64| {
                     let x = State::from_column_slice(p.state());
                     let h = dt / substeps as f64;
                     let mut want = x;
                     for i in 0..substeps {
                         let t = t0 + i as f64 * h;
-                        let mut r = reference.clone();
                         want = rk4_step(t, &want, h, |t, x| {
-                            let mut dx = [0.0; 4];
-                            OdePlant::derivative(&mut r, t, x.as_slice(), &[vm], &mut dx);
-                            State::from(dx)
+                            let (al, ald) = (x[0] - x[2] - c.rest, x[1] - x[3]);
+                            let tl = d.amplitude * (d.omega * t + d.phase).sin();
+                            let fr = if coulomb {
+                                friction.torque / 0.0018 * (x[3] / friction.velocity_scale).tanh()
+                            } else {
+                                0.0
+                            };
+                            State::new(
+                                x[1],
+                                c.a1 * al - c.df_link * ald + tl,
+                                x[3],
+                                c.b1 * al + c.df_hub * ald - c.f1 * x[3] + c.f2 * vm - fr,
+                            )
                         });
                     }
                     p.advance(t0, dt, &[vm]).unwrap();
