@@ -1,7 +1,7 @@
 //! Collision geometry as the URDF describes it (`<collision>`: box, cylinder, capsule, sphere,
 //! closed triangle mesh) and its mass properties at a uniform density, which the URDF loader
 //! compares with each link's `<inertial>` (`urdf/README.md`, "Geometry"). nalgebra only: the
-//! physics engine's own shapes are built from these in `crate::plant::geometry`.
+//! physics engine's own shapes are built from these in the rapier plant's geometry module.
 //!
 //! Conventions (URDF): a box is centred on its frame; a cylinder's and a capsule's axis is the
 //! frame's z; a mesh's vertices are in its frame. Units SI: m, kg/m³, kg, kg m².

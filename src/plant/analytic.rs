@@ -13,20 +13,21 @@ use crate::numerics::{rk4_step, TimeMemo};
 /// ẋ3 = x4
 /// ẋ4 = b1 (x1 − x3 − α0) + dh (x2 − x4) − F1 x4 + F2 Vm
 /// ```
-/// (x = [y, ẏ, θ, θ̇] in rad, rad/s; Vm in V; TL in rad/s²; coefficients in [`Coefficients`]).
-/// With Coulomb friction on the motor joint ([`AnalyticPlant::with_coulomb`]) the last row
-/// gains −(Fc/Jeq) tanh(x4/ωs) (rad/s², [`crate::model::CoulombFriction`]).
-/// Each call to [`Plant::advance`] takes `substeps` classical RK4 steps with Vm held and TL
-/// evaluated at the RK4 stage times; the global error is O(h⁴), h = dt/substeps.
+/// (x = [y, ẏ, θ, θ̇] in rad, rad/s; Vm in V; TL(t) = A sin(ω t + φ) in rad/s², [`Disturbance`];
+/// coefficients in [`Coefficients`]). With Coulomb friction on the motor joint
+/// ([`AnalyticPlant::with_coulomb`]) the last row gains −(Fc/Jeq) tanh(x4/ωs) (rad/s²,
+/// [`crate::model::CoulombFriction`]). Each call to [`Plant::advance`] takes `substeps` classical
+/// RK4 steps ([`rk4_step`]) of [`OdePlant::derivative`] with Vm held and TL evaluated at the RK4
+/// stage times (once for the two middle stages, which share t + h/2); the global error is
+/// O(h⁴), h = dt/substeps.
 ///
-/// On a tick grid (a call from t0 = k·dt, as the sampled loop makes them) the stage times are
-/// the points m·h/2 of one uniform grid, and TL there is A sin θ_m by exact angle addition
-/// ([`SineGrid`]): three products and a sum per new stage time instead of a libm `sin`, the end
-/// of one step reused as the start of the next. The grid (256 `sin_cos`) is rebuilt when the
-/// step h changes, so a caller alternating between step sizes pays that at every change. It
-/// equals the direct A sin(ω t + φ) to round-off, not in every bit (the direct argument is
-/// itself rounded; `tl_on_the_stage_grid_is_the_direct_sine`). Any other call evaluates TL
-/// directly.
+/// One fast path ([`AnalyticPlant::step`]): without friction, a step that starts on the grid of
+/// stage times m·h/2 (every step of a loop whose ticks are k·dt, the sampled loop's) is the
+/// same RK4 step taken as a precomputed affine map ([`Rk4Map`]), with TL at the stage times by
+/// exact angle addition on that grid ([`SineGrid`]) instead of a libm `sin` each. It agrees
+/// with the general step to round-off (`advance_is_rk4_of_the_derivative_on_every_path`). It
+/// pays on the sampled sweeps' 1e-5 s cases: a sampled LQR tick takes 747 instructions with
+/// it, 981 with the general step alone (callgrind, whole tick).
 #[derive(Clone, Debug)]
 pub struct AnalyticPlant {
     coeff: Coefficients,
@@ -35,50 +36,18 @@ pub struct AnalyticPlant {
     /// Fc/Jeq (rad/s²) and ωs (rad/s) of the motor joint's Coulomb friction; Fc/Jeq = 0: none.
     coulomb: (f64, f64),
     x: State,
-    /// TL at the last time [`OdePlant::derivative`] asked for it.
+    /// TL at the last time [`AnalyticPlant::rate`] asked for it.
     tl_memo: TimeMemo<f64>,
-    /// TL on the stage grid of tick-aligned calls (built at the first such call).
-    tl_grid: Option<TlGrid>,
-    /// The frictionless model's RK4 step as an affine map (built at the first call for its h).
-    map: Option<Rk4Map>,
+    /// The fast path's map and TL grid for the step h it was built for.
+    fast: Option<FastStep>,
 }
 
-/// TL = A sin θ_m on the half-step grid m·h/2 (θ_m = ω m h/2 + φ), and the last value given.
+/// The frictionless RK4 step of h as an affine map, and TL = A sin θ_m on the stage grid
+/// θ_m = ω m h/2 + φ (`None` without a disturbance).
 #[derive(Clone, Debug)]
-struct TlGrid {
-    /// A, rad/s².
-    amplitude: f64,
-    grid: SineGrid,
-    last: (u64, f64),
-    /// The tick k of the last call (`u64::MAX` before the first).
-    tick: u64,
-}
-
-impl TlGrid {
-    #[inline]
-    fn at(&mut self, m: u64) -> f64 {
-        if self.last.0 != m {
-            self.last = (m, self.amplitude * self.grid.sin(m));
-        }
-        self.last.1
-    }
-
-    /// TL at the stage times of the RK4 step whose start is grid point m: m, m + 1, m + 2.
-    #[inline(always)]
-    fn stages(&mut self, m: u64) -> [f64; 3] {
-        [self.at(m), self.at(m + 1), self.at(m + 2)]
-    }
-
-    /// The tick after the last one, if t0 is its time (one product instead of a division: the
-    /// sampled loop's case), and it becomes the last one.
-    #[inline(always)]
-    fn follows(&mut self, t0: f64, dt: f64) -> Option<u64> {
-        let next = self.tick.wrapping_add(1);
-        (next as f64 * dt == t0).then(|| {
-            self.tick = next;
-            next
-        })
-    }
+struct FastStep {
+    map: Rk4Map,
+    tl: Option<(f64, SineGrid)>,
 }
 
 impl AnalyticPlant {
@@ -91,8 +60,7 @@ impl AnalyticPlant {
             coulomb: (0.0, 1.0),
             x: State::zeros(),
             tl_memo: TimeMemo::new(),
-            tl_grid: None,
-            map: None,
+            fast: None,
         }
     }
 
@@ -123,34 +91,30 @@ impl AnalyticPlant {
     /// at the same time share one evaluation of it.
     #[inline]
     pub fn derivative_with_tl(&self, x: &State, vm: f64, tl: f64) -> State {
-        let d = self.frictionless(x, vm, tl);
-        if self.coulomb.0 != 0.0 {
-            self.with_coulomb_term(d, x)
-        } else {
-            d
-        }
-    }
-
-    /// The model without the Coulomb term (the paper's Eq. 9).
-    #[inline(always)]
-    fn frictionless(&self, x: &State, vm: f64, tl: f64) -> State {
         let c = &self.coeff;
         let alpha = x[0] - x[2] - c.rest;
         let alpha_dot = x[1] - x[3];
-        State::new(
+        let mut d = State::new(
             x[1],
             c.a1 * alpha - c.df_link * alpha_dot + tl,
             x[3],
             c.b1 * alpha + c.df_hub * alpha_dot - c.f1 * x[3] + c.f2 * vm,
-        )
+        );
+        let (fc, ws) = self.coulomb;
+        if fc != 0.0 {
+            d[3] -= fc * (x[3] / ws).tanh();
+        }
+        d
     }
 
-    /// ẋ4 − (Fc/Jeq) tanh(x4/ωs).
-    #[inline(always)]
-    fn with_coulomb_term(&self, mut d: State, x: &State) -> State {
-        let (fc, ws) = self.coulomb;
-        d[3] -= fc * (x[3] / ws).tanh();
-        d
+    /// ẋ = f(t, x, Vm) with TL(t) memoised over consecutive calls at the same t (the two middle
+    /// RK4 stages): the right-hand side both [`Plant::advance`] and [`OdePlant::derivative`]
+    /// integrate.
+    #[inline]
+    fn rate(&mut self, t: f64, x: &State, vm: f64) -> State {
+        let d = self.disturbance;
+        let tl = self.tl_memo.get(t, |t| d.accel(t));
+        self.derivative_with_tl(x, vm, tl)
     }
 }
 
@@ -174,27 +138,44 @@ impl Plant for AnalyticPlant {
 
     fn advance(&mut self, t0: f64, dt: f64, u: &[f64]) -> Result<()> {
         let vm = u[0];
-        if let Some(x) = self.next_tick_step(t0, dt, vm) {
-            self.x = x;
-            return Ok(());
-        }
         let h = dt / self.substeps as f64;
-        let grid = self.stage_grid(t0, dt, h);
-        // The friction test once per call: without friction the model is affine and its RK4
-        // step is the precomputed map.
-        let coulomb = self.coulomb.0 != 0.0;
-        if !coulomb && self.map.as_ref().map(|m| m.h) != Some(h) {
-            self.map = Some(Rk4Map::new(&self.coeff, h));
-        }
-        for i in 0..self.substeps as u64 {
-            let t = t0 + i as f64 * h;
-            let tl = self.tl_at_stages(t, h, grid.map(|m0| m0 + 2 * i));
-            self.x = match &self.map {
-                Some(map) if !coulomb => map.step(&self.x, vm, tl),
-                _ => self.rk4_with_coulomb(t, h, vm, tl),
-            };
+        for i in 0..self.substeps {
+            self.x = self.step(t0 + i as f64 * h, h, vm);
         }
         Ok(())
+    }
+}
+
+impl AnalyticPlant {
+    /// One classical RK4 step of h from (t, x) with Vm held: the general step (RK4 of
+    /// [`AnalyticPlant::rate`]), or, without friction and from a point of the stage grid
+    /// m·h/2, the same step by the affine map with TL from the grid (the type's doc). t is on
+    /// the grid if it is within 4 ulp of m·h/2 for the nearest integer m: a loop's tick time
+    /// computed as k·dt, or accumulated as t += dt, is; TL at m·h/2 instead of t then differs
+    /// by A ω · 4 ulp(t), the round-off a direct sin(ω t + φ) has anyway.
+    fn step(&mut self, t: f64, h: f64, vm: f64) -> State {
+        let m = (t / (0.5 * h)).round();
+        let on_grid =
+            (0.0..4e15).contains(&m) && (t - m * (0.5 * h)).abs() <= 4.0 * f64::EPSILON * t;
+        if self.coulomb.0 == 0.0 && on_grid {
+            if self.fast.as_ref().map(|f| f.map.h) != Some(h) {
+                let d = &self.disturbance;
+                self.fast = Some(FastStep {
+                    map: Rk4Map::new(&self.coeff, h),
+                    tl: (d.amplitude != 0.0)
+                        .then(|| (d.amplitude, SineGrid::new(d.omega, 0.5 * h, d.phase))),
+                });
+            }
+            let f = self.fast.as_mut().expect("built above");
+            let m = m as u64;
+            let tl = match &mut f.tl {
+                Some((a, g)) => [*a * g.sin(m), *a * g.sin(m + 1), *a * g.sin(m + 2)],
+                None => [0.0; 3],
+            };
+            return f.map.step(&self.x, vm, tl);
+        }
+        let x = self.x;
+        rk4_step(t, &x, h, |t, x| self.rate(t, x, vm))
     }
 }
 
@@ -270,109 +251,12 @@ impl Rk4Map {
     }
 }
 
-impl AnalyticPlant {
-    /// The sampled loop's call, without the general path's tests: one frictionless RK4 step
-    /// (substeps = 1) by the map already built for this dt, from the tick after the last one on
-    /// the stage grid (or without a disturbance). `None` for any other call.
-    #[inline(always)]
-    fn next_tick_step(&mut self, t0: f64, dt: f64, vm: f64) -> Option<State> {
-        let AnalyticPlant {
-            map,
-            tl_grid,
-            substeps,
-            coulomb,
-            disturbance,
-            x,
-            ..
-        } = self;
-        let map = map.as_ref()?;
-        if *substeps != 1 || coulomb.0 != 0.0 || map.h != dt {
-            return None;
-        }
-        let tl = if disturbance.amplitude == 0.0 {
-            [0.0; 3]
-        } else {
-            let g = tl_grid.as_mut()?;
-            if g.grid.step() != 0.5 * dt {
-                return None;
-            }
-            let k = g.follows(t0, dt)?;
-            g.stages(2 * k)
-        };
-        Some(map.step(x, vm, tl))
-    }
-
-    /// One stage-by-stage RK4 step from (t, x) of the model with Coulomb friction, TL = `tl` at
-    /// t, t + h/2 (both middle stages) and t + h. Not inlined: the frictionless step stays lean.
-    #[inline(never)]
-    fn rk4_with_coulomb(&self, t: f64, h: f64, vm: f64, tl: [f64; 3]) -> State {
-        let tls = [tl[0], tl[1], tl[1], tl[2]];
-        let mut stage = 0;
-        rk4_step(t, &self.x, h, |_, x| {
-            stage += 1;
-            self.with_coulomb_term(self.frictionless(x, vm, tls[stage - 1]), x)
-        })
-    }
-
-    /// TL at the stage times t, t + h/2 and t + h of one RK4 step: 0 without a disturbance,
-    /// from the stage grid at its index `m` of t, or directly.
-    #[inline(always)]
-    fn tl_at_stages(&mut self, t: f64, h: f64, m: Option<u64>) -> [f64; 3] {
-        let d = &self.disturbance;
-        if d.amplitude == 0.0 {
-            return [0.0; 3];
-        }
-        match (m, self.tl_grid.as_mut()) {
-            (Some(m), Some(g)) => g.stages(m),
-            _ => [d.accel(t), d.accel(t + 0.5 * h), d.accel(t + h)],
-        }
-    }
-
-    /// The first stage-grid index 2·substeps·k of a call from t0 = k·dt exactly (the sampled
-    /// loop's ticks), with the grid of spacing h/2 built or rebuilt for it; `None` for a call
-    /// off the tick grid.
-    fn stage_grid(&mut self, t0: f64, dt: f64, h: f64) -> Option<u64> {
-        if self.disturbance.amplitude == 0.0 {
-            return None;
-        }
-        let step = 0.5 * h;
-        if self.tl_grid.as_ref().map(|g| g.grid.step()) != Some(step) {
-            let d = &self.disturbance;
-            self.tl_grid = Some(TlGrid {
-                amplitude: d.amplitude,
-                grid: SineGrid::new(d.omega, step, d.phase),
-                last: (u64::MAX, 0.0),
-                tick: u64::MAX,
-            });
-        }
-        let g = self.tl_grid.as_mut().expect("built above");
-        let k = match g.follows(t0, dt) {
-            Some(k) => k,
-            None => {
-                // Any other tick by a division, kept only if exact.
-                if !(t0 >= 0.0 && dt > 0.0) {
-                    return None;
-                }
-                let k = (t0 / dt + 0.5) as u64;
-                if k as f64 * dt != t0 {
-                    return None;
-                }
-                g.tick = k;
-                k
-            }
-        };
-        Some(2 * self.substeps as u64 * k)
-    }
-}
-
 impl OdePlant for AnalyticPlant {
     #[inline(always)]
     fn derivative(&mut self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) {
-        let d = self.disturbance;
-        let tl = self.tl_memo.get(t, |t| d.accel(t));
         let xs: &[f64; 4] = x[..4].try_into().expect("4 states");
         let dx: &mut [f64; 4] = (&mut dx[..4]).try_into().expect("4 rates");
-        *dx = self.derivative_with_tl(&State::from(*xs), u[0], tl).into();
+        *dx = self.rate(t, &State::from(*xs), u[0]).into();
     }
 }
 
@@ -406,7 +290,7 @@ mod tests {
     }
 
     /// The affine map is the stage-by-stage RK4 step of the same model (written out here as
-    /// `rk4_step` on [`AnalyticPlant::frictionless`], an independent evaluation) over 2000 seeded
+    /// `rk4_step` on [`AnalyticPlant::derivative_with_tl`] without friction, an independent evaluation) over 2000 seeded
     /// random states, voltages and TL stage values at h = 1e-5, 1e-4 and 1e-3 s, with the rest
     /// angle α0 and the flex damping ≠ 0 so the constant term and every entry of A are
     /// exercised. Both round the same exact polynomial differently: each step's result may
@@ -428,7 +312,7 @@ mod tests {
                 let tls = [tl[0], tl[1], tl[1], tl[2]];
                 let (mut stage, mut scale) = (0, 0.0);
                 let want = rk4_step(0.0, &x, h, |_, x| {
-                    let k = p.frictionless(x, vm, tls[stage]);
+                    let k = p.derivative_with_tl(x, vm, tls[stage]);
                     stage += 1;
                     scale += h * k.amax();
                     k
@@ -447,49 +331,15 @@ mod tests {
         }
     }
 
-    /// TL on the stage grid (a call from t0 = k·dt) equals the direct A sin(ω t + φ) at the
-    /// three stage times of every step over 1e6 steps at dt = 1e-5 s, within A (|θ| + 8) ε: the
-    /// direct call's argument θ = ω t + φ is rounded to |θ| ε and the angle addition adds a
-    /// few ulp of 1 ([`SineGrid`]). A grid off by one half-step would be off by A ω dt/2 ≈ 1e-6.
-    #[test]
-    fn tl_on_the_stage_grid_is_the_direct_sine() {
-        let c = ArmParams::paper().coefficients();
-        let d = Disturbance {
-            amplitude: 0.35,
-            omega: 0.63,
-            phase: 0.4,
-        };
-        let mut p = AnalyticPlant::new(c, d, 1);
-        let dt = 1e-5;
-        for k in 0..1_000_000u64 {
-            let t = k as f64 * dt;
-            let m = p
-                .stage_grid(t, dt, dt)
-                .expect("a tick-aligned call is on the grid");
-            assert_eq!(m, 2 * k);
-            let got = p.tl_at_stages(t, dt, Some(m));
-            for (g, ts) in got.iter().zip([t, t + 0.5 * dt, t + dt]) {
-                let th = d.omega * ts + d.phase;
-                let tol = d.amplitude * (th.abs() + 8.0) * f64::EPSILON;
-                assert!(
-                    (g - d.accel(ts)).abs() <= tol,
-                    "k = {k}: {g} vs {}",
-                    d.accel(ts)
-                );
-            }
-        }
-        // Off the tick grid the plant evaluates TL directly.
-        assert_eq!(p.stage_grid(0.5 * dt, dt, dt), None);
-    }
-
-    /// `advance`, whichever path it takes (the sampled loop's next-tick step, the stage grid
-    /// after a jump, the direct TL off the grid, substeps > 1, Coulomb friction), is the
-    /// stage-by-stage RK4 step of `derivative` with TL(t) evaluated directly at the stage times:
-    /// every call of a sequence with resets, a clone restarted at another tick, dt changes at
-    /// t0 ≠ 0 and back, an off-grid t0 and an accumulated t += dt. Tolerance 1e-9 of the
-    /// step's increment |x⁺ − x|: both sides round the same method (a few ulp of x, i.e. ~1e-12
-    /// of an increment here), while a stage-grid index off by one half-step moves TL by
-    /// A ω dt/2 and the increment by ≥ 1e-7 of itself.
+    /// `advance` is classical RK4 of the type's equations with TL(t) = A sin(ω t + φ) at the
+    /// stage times, the reference written out here term by term from the type's doc (an
+    /// evaluation independent of `derivative_with_tl`): every call of a sequence with resets,
+    /// a clone restarted at another tick, dt changes at t0 ≠ 0 and back, an off-tick t0, an
+    /// accumulated t += dt, substeps 1 and 3, with and without Coulomb friction. Tolerance
+    /// 1e-9 of the step's increment |x⁺ − x|: the two sides may group the sums differently (a
+    /// few ulp of x, ~1e-12 of an increment here), while TL at a stage time off by h/2 moves
+    /// the increment by ≥ 1e-7 of itself (A ω h/2 with ω = 630 rad/s), and a missing or wrong
+    /// term by far more.
     #[test]
     fn advance_is_rk4_of_the_derivative_on_every_path() {
         let c = with_rest_and_damping(0.01, 2.0, 1.0);
@@ -509,18 +359,26 @@ mod tests {
                 if coulomb {
                     p = p.with_coulomb(friction, 0.0018);
                 }
-                let reference = p.clone();
                 let check = |p: &mut AnalyticPlant, t0: f64, dt: f64, vm: f64| {
                     let x = State::from_column_slice(p.state());
                     let h = dt / substeps as f64;
                     let mut want = x;
                     for i in 0..substeps {
                         let t = t0 + i as f64 * h;
-                        let mut r = reference.clone();
                         want = rk4_step(t, &want, h, |t, x| {
-                            let mut dx = [0.0; 4];
-                            OdePlant::derivative(&mut r, t, x.as_slice(), &[vm], &mut dx);
-                            State::from(dx)
+                            let (al, ald) = (x[0] - x[2] - c.rest, x[1] - x[3]);
+                            let tl = d.amplitude * (d.omega * t + d.phase).sin();
+                            let fr = if coulomb {
+                                friction.torque / 0.0018 * (x[3] / friction.velocity_scale).tanh()
+                            } else {
+                                0.0
+                            };
+                            State::new(
+                                x[1],
+                                c.a1 * al - c.df_link * ald + tl,
+                                x[3],
+                                c.b1 * al + c.df_hub * ald - c.f1 * x[3] + c.f2 * vm - fr,
+                            )
                         });
                     }
                     p.advance(t0, dt, &[vm]).unwrap();
