@@ -142,7 +142,12 @@ fn drive(plant: &mut dyn flexarm::plant::Plant, x0: &[f64], h: f64, t: f64) -> V
 /// drives, friction on both motor joints): halving the step halves rapier's difference
 /// (first order, as without friction: ratio in 1.6…2.6; measured 2.008 and 2.000), and at
 /// 1e-5 s the difference is below 2e-3° (measured 5.0e-4° on the SRV02, 4.7e-5° on the 2DSFL
-/// over 2 s): both plants integrate the same friction.
+/// over 2 s): both plants integrate the same friction. Both plants hold the input over the same
+/// period h, and the analytic plant takes one RK4 step per period (`substeps = 1`; the 2DSFL's
+/// file ships 20 for its 2 ms period, which here made the reference twenty times dearer than
+/// rapier): at h ≤ 2e-5 s the analytic trajectory is converged far below rapier's first-order
+/// difference (measured: 20 substeps instead of 1 move it by < 1e-9°, against rapier's
+/// ≥ 4.7e-5°), so the difference measured is rapier's own.
 #[test]
 fn rapier_converges_to_the_analytic_plant_with_coulomb_friction() {
     for (file, fc) in [
@@ -156,6 +161,7 @@ fn rapier_converges_to_the_analytic_plant_with_coulomb_friction() {
                     sp.plant.kind = kind;
                     sp.plant.friction = Some(friction(fc, 0.01));
                     sp.timing.period_s = h;
+                    sp.timing.substeps = 1;
                     sp.timing.duration_s = 2.0;
                     sp.output.record_every_s = 1e-3;
                 })
