@@ -384,56 +384,9 @@ fn nlink(name: &str) -> flexarm::scenario::Scenario {
     flexarm::scenario::Scenario::from_file(&p).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
-/// For N = 1 the vector law reproduces the paper's results: on `paper_sine` and `paper_square`
-/// as shipped (continuous coupling, RK4 at 1e-5 s, 20 s) the vector law and `BarrierIsmc` give
-/// the same headline metrics to 1e-6 relative and no escape. The two laws differ by round-off
-/// at every evaluation; the loop is linearly unstable at rest (held by the barrier,
-/// `papers_motor_loop_gain_leaves_the_loop_unstable_at_rest`), so round-off grows, but over
-/// 20 s stays far below the metrics' 4 printed digits (a wrong term gives O(1) differences).
-#[test]
-fn vector_law_reproduces_the_papers_results_for_one_stage() {
-    for name in ["paper_sine", "paper_square"] {
-        let p =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenarios/{name}.toml"));
-        let paper = flexarm::scenario::Scenario::from_file(&p).unwrap();
-        let vector = paper
-            .modified(|s| {
-                s.controller = flexarm::scenario::ControllerSpec::VectorIsmc(Default::default())
-            })
-            .unwrap();
-        let (a, b) = (
-            paper.run(&mut |_| {}).unwrap(),
-            vector.run(&mut |_| {}).unwrap(),
-        );
-        assert!(a.stopped.is_none() && b.stopped.is_none());
-        let (ma, mb) = (&a.metrics, &b.metrics);
-        assert_eq!(
-            (ma.barrier_escapes, mb.barrier_escapes),
-            (0, 0),
-            "{name}: escapes"
-        );
-        for (what, x, y) in [
-            ("max_abs_e1_deg", ma.max_abs_e1_deg, mb.max_abs_e1_deg),
-            ("rms_e1_deg", ma.rms_e1_deg, mb.rms_e1_deg),
-            (
-                "max_abs_alpha_deg",
-                ma.max_abs_alpha_deg,
-                mb.max_abs_alpha_deg,
-            ),
-            ("max_abs_vm", ma.max_abs_vm, mb.max_abs_vm),
-            (
-                "max_abs_s2_ratio",
-                ma.max_abs_s2_ratio.unwrap(),
-                mb.max_abs_s2_ratio.unwrap(),
-            ),
-        ] {
-            assert!(
-                ((x - y) / x).abs() < 1e-6,
-                "{name}: {what} {x} (paper's law) vs {y} (vector law)"
-            );
-        }
-    }
-}
+// The closed-loop N = 1 check (the vector law against the paper's law over the paper's 20 s
+// scenarios) is `tests/paper.rs::vector_law_reproduces_the_papers_results_for_one_stage`, which
+// reuses that file's runs of the paper's law.
 
 /// Every N-stage law closes the loop on the nominal 2-stage arm (the 2DSFL, `track_sine_2dsfl`,
 /// 4 s) and tracks with a bounded error. The bounds, each well above what the law measures and
