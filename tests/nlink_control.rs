@@ -384,9 +384,66 @@ fn nlink(name: &str) -> flexarm::scenario::Scenario {
     flexarm::scenario::Scenario::from_file(&p).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
-// The closed-loop N = 1 check (the vector law against the paper's law over the paper's 20 s
-// scenarios) is `tests/paper.rs::vector_law_reproduces_the_papers_results_for_one_stage`, which
-// reuses that file's runs of the paper's law.
+/// For N = 1 the vector law reproduces the paper's results: on `paper_sine` and `paper_square`
+/// (continuous coupling, RK4 at 1e-5 s as shipped) over their first 6 s the vector law and
+/// `BarrierIsmc` give the same headline metrics to 1e-6 relative and no escape. 6 s, not the
+/// files' 20 s (each vector-law run of 20 s costs ~6 s of CPU, the most of any test): the window
+/// holds every kind of motion of the 20 s runs, the start-up transient of the differentiator, the
+/// sine's fastest stretch and its first turn (0.1 Hz: turns at 2.5 s) and the square's first
+/// switch at 5 s with its transient (as in `tests/stiff.rs`, whose 6 s window is chosen the same
+/// way); later seconds repeat them. The two laws differ by round-off at every evaluation
+/// (`vector_law_for_one_stage_equals_the_papers_law`: 1e-9 relative at worst); the loop is
+/// linearly unstable at rest (held by the barrier, `papers_motor_loop_gain_leaves_the_loop_unstable_at_rest`),
+/// so round-off grows, but the barrier keeps it from growing at the linear rate: the 20 s runs
+/// agree to the same 1e-6, and over 6 s the largest difference is 1.0e-12 relative (measured,
+/// `max_abs_e1_deg` on the square). A wrong term gives O(1) differences within the first second.
+#[test]
+fn vector_law_reproduces_the_papers_results_for_one_stage() {
+    for name in ["paper_sine", "paper_square"] {
+        let p =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenarios/{name}.toml"));
+        let paper = flexarm::scenario::Scenario::from_file(&p)
+            .unwrap()
+            .modified(|s| s.timing.duration_s = 6.0)
+            .unwrap();
+        let vector = paper
+            .modified(|s| {
+                s.controller = flexarm::scenario::ControllerSpec::VectorIsmc(Default::default())
+            })
+            .unwrap();
+        let (a, b) = (
+            paper.run(&mut |_| {}).unwrap(),
+            vector.run(&mut |_| {}).unwrap(),
+        );
+        assert!(a.stopped.is_none() && b.stopped.is_none());
+        let (ma, mb) = (&a.metrics, &b.metrics);
+        assert_eq!(
+            (ma.barrier_escapes, mb.barrier_escapes),
+            (0, 0),
+            "{name}: escapes"
+        );
+        for (what, x, y) in [
+            ("max_abs_e1_deg", ma.max_abs_e1_deg, mb.max_abs_e1_deg),
+            ("rms_e1_deg", ma.rms_e1_deg, mb.rms_e1_deg),
+            (
+                "max_abs_alpha_deg",
+                ma.max_abs_alpha_deg,
+                mb.max_abs_alpha_deg,
+            ),
+            ("max_abs_vm", ma.max_abs_vm, mb.max_abs_vm),
+            (
+                "max_abs_s2_ratio",
+                ma.max_abs_s2_ratio.unwrap(),
+                mb.max_abs_s2_ratio.unwrap(),
+            ),
+        ] {
+            assert!(
+                ((x - y) / x).abs() < 1e-6,
+                "{name}: {what} {x} (paper's law) vs {y} (vector law)"
+            );
+        }
+    }
+}
 
 /// Every N-stage law closes the loop on the nominal 2-stage arm (the 2DSFL, `track_sine_2dsfl`,
 /// 4 s) and tracks with a bounded error. The bounds, each well above what the law measures and

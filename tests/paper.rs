@@ -2,7 +2,6 @@
 //! convergence to the continuous one, and the detection of numerical trouble.
 
 use std::process::Command;
-use std::sync::OnceLock;
 
 use flexarm::control::{Controller, Description, Eval};
 use flexarm::metrics::Metrics;
@@ -30,25 +29,6 @@ fn headline(m: &Metrics) -> Vec<(&'static str, f64)> {
     ]
 }
 
-/// The metrics of `paper_sine` or `paper_square` as shipped (continuous coupling, RK4 at
-/// 1e-5 s, 20 s, the paper's law), run once per test binary: the convergence test and the
-/// vector-law test below both compare other runs against it (each run is 2e6 RK4 steps, the
-/// most expensive thing in this file after the halved-step runs).
-fn shipped(name: &str) -> &'static Metrics {
-    static SINE: OnceLock<Metrics> = OnceLock::new();
-    static SQUARE: OnceLock<Metrics> = OnceLock::new();
-    let cell = match name {
-        "paper_sine" => &SINE,
-        "paper_square" => &SQUARE,
-        other => panic!("no shared run of {other}"),
-    };
-    cell.get_or_init(|| {
-        let out = scenario(name).run(&mut |_| {}).unwrap();
-        assert!(out.stopped.is_none(), "{name}: {:?}", out.stopped);
-        out.metrics
-    })
-}
-
 /// The paper's two scenarios as shipped (continuous coupling, RK4 at 1e-5 s, 20 s) are
 /// converged: halving the step changes every headline metric by less than 1 % (the criterion
 /// of `docs/PAPER.md`, "Converged"), and none escapes its barrier.
@@ -57,9 +37,10 @@ fn halving_the_step_changes_headline_metrics_by_under_one_percent() {
     for name in ["paper_sine", "paper_square"] {
         let s = scenario(name);
         let fine = s.modified(|sp| sp.timing.period_s /= 2.0).unwrap();
-        let m = shipped(name);
+        // One run at the shipped step gives both the metrics and the escape count.
+        let m = s.run(&mut |_| {}).unwrap().metrics;
         let mf = fine.run(&mut |_| {}).unwrap().metrics;
-        for ((k, a), (_, b)) in headline(m).into_iter().zip(headline(&mf)) {
+        for ((k, a), (_, b)) in headline(&m).into_iter().zip(headline(&mf)) {
             let rel = ((a - b) / b).abs();
             assert!(
                 rel < 0.01,
@@ -68,54 +49,6 @@ fn halving_the_step_changes_headline_metrics_by_under_one_percent() {
             );
         }
         assert_eq!(m.barrier_escapes, 0, "{name}");
-    }
-}
-
-/// For N = 1 the vector law (`VectorIsmc`) reproduces the paper's results: on `paper_sine` and
-/// `paper_square` as shipped the vector law and `BarrierIsmc` give the same headline metrics to
-/// 1e-6 relative and no escape. The two laws differ by round-off at every evaluation
-/// (`tests/nlink_control.rs::vector_law_for_one_stage_equals_the_papers_law`: 1e-9 relative on
-/// random states); the loop is linearly unstable at rest (held by the barrier,
-/// `tests/nlink_control.rs::papers_motor_loop_gain_leaves_the_loop_unstable_at_rest`), so
-/// round-off grows, but over 20 s stays far below the metrics' 4 printed digits (a wrong term
-/// gives O(1) differences). Here, not in `tests/nlink_control.rs`, so that the paper's law's
-/// 20 s runs are the shared ones above.
-#[test]
-fn vector_law_reproduces_the_papers_results_for_one_stage() {
-    for name in ["paper_sine", "paper_square"] {
-        let vector = scenario(name)
-            .modified(|s| {
-                s.controller = flexarm::scenario::ControllerSpec::VectorIsmc(Default::default())
-            })
-            .unwrap();
-        let b = vector.run(&mut |_| {}).unwrap();
-        assert!(b.stopped.is_none(), "{name}: {:?}", b.stopped);
-        let (ma, mb) = (shipped(name), &b.metrics);
-        assert_eq!(
-            (ma.barrier_escapes, mb.barrier_escapes),
-            (0, 0),
-            "{name}: escapes"
-        );
-        for (what, x, y) in [
-            ("max_abs_e1_deg", ma.max_abs_e1_deg, mb.max_abs_e1_deg),
-            ("rms_e1_deg", ma.rms_e1_deg, mb.rms_e1_deg),
-            (
-                "max_abs_alpha_deg",
-                ma.max_abs_alpha_deg,
-                mb.max_abs_alpha_deg,
-            ),
-            ("max_abs_vm", ma.max_abs_vm, mb.max_abs_vm),
-            (
-                "max_abs_s2_ratio",
-                ma.max_abs_s2_ratio.unwrap(),
-                mb.max_abs_s2_ratio.unwrap(),
-            ),
-        ] {
-            assert!(
-                ((x - y) / x).abs() < 1e-6,
-                "{name}: {what} {x} (paper's law) vs {y} (vector law)"
-            );
-        }
     }
 }
 

@@ -629,16 +629,20 @@ fn free_undamped_chain_energy_is_bounded_in_the_linear_regime() {
 
 /// At large deflections (links at up to 0.4 rad: M(q) varies) rapier's velocity-form
 /// semi-implicit Euler is not symplectic, and the free chain gains energy at a rate that is
-/// first order in h: the level after 10 s at h = 1e-4 s is E0·(1 + 5.5e-3) (measured), at
-/// h = 5e-5 s half that. Pinned: the level after 10 s stays below 1e-2 E0 at h = 1e-4 s, and
-/// halving h divides it by 2 ± 0.4 (O(h), not a modelling error, which would not shrink with h).
+/// first order in h and steady in time: the level during the 5th second at h = 1e-4 s is
+/// E0·(1 + 2.6e-3), during the 10th E0·(1 + 5.5e-3) (measured), at h = 5e-5 s half that
+/// (ratio 2.014 after 5 s, 2.015 after 10 s). Pinned over 5 s (the ratio has settled to 2 ± 0.02
+/// from the 3rd second on, so the 10 s the test used to run added nothing but cost): the level
+/// after 5 s stays below 5e-3 E0 at h = 1e-4 s (twice the measured gain), and halving h divides
+/// it by 2 ± 0.4 (O(h), not a modelling error, which would not shrink with h and gives a ratio
+/// near 1).
 #[test]
 fn free_undamped_chain_energy_drift_is_first_order_at_large_deflection() {
-    let (_, coarse, _) = chain_energy_levels(1.0, 1e-4, 10);
-    let (_, fine, _) = chain_energy_levels(1.0, 5e-5, 10);
-    let (dc, df) = (coarse[9], fine[9]);
-    eprintln!("large deflection: level after 10 s {dc:+.3e} (h = 1e-4), {df:+.3e} (h = 5e-5), ratio {:.3}", dc / df);
-    assert!(dc.abs() < 1e-2, "energy level after 10 s: E0·(1 {dc:+.3e})");
+    let (_, coarse, _) = chain_energy_levels(1.0, 1e-4, 5);
+    let (_, fine, _) = chain_energy_levels(1.0, 5e-5, 5);
+    let (dc, df) = (coarse[4], fine[4]);
+    eprintln!("large deflection: level after 5 s {dc:+.3e} (h = 1e-4), {df:+.3e} (h = 5e-5), ratio {:.3}", dc / df);
+    assert!(dc.abs() < 5e-3, "energy level after 5 s: E0·(1 {dc:+.3e})");
     assert!(
         (1.6..=2.4).contains(&(dc / df)),
         "drift ratio {:.3} for h halved (want 2 ± 0.4)",
