@@ -31,16 +31,33 @@ fn headline(m: &Metrics) -> Vec<(&'static str, f64)> {
 
 /// The paper's two scenarios as shipped (continuous coupling, RK4 at 1e-5 s, 20 s) are
 /// converged: halving the step changes every headline metric by less than 1 % (the criterion
-/// of `docs/PAPER.md`, "Converged"), and none escapes its barrier.
+/// of `docs/PAPER.md`, "Converged"), and none escapes its barrier. One run at the shipped step
+/// gives both the metrics and the escape count; the four runs (2e6 and 4e6 RK4 steps each, the
+/// costliest work in this file) are independent, so each has its own thread.
 #[test]
 fn halving_the_step_changes_headline_metrics_by_under_one_percent() {
-    for name in ["paper_sine", "paper_square"] {
-        let s = scenario(name);
-        let fine = s.modified(|sp| sp.timing.period_s /= 2.0).unwrap();
-        // One run at the shipped step gives both the metrics and the escape count.
-        let m = s.run(&mut |_| {}).unwrap().metrics;
-        let mf = fine.run(&mut |_| {}).unwrap().metrics;
-        for ((k, a), (_, b)) in headline(&m).into_iter().zip(headline(&mf)) {
+    let names = ["paper_sine", "paper_square"];
+    let runs: Vec<[Metrics; 2]> = std::thread::scope(|sc| {
+        let handles: Vec<_> = names
+            .iter()
+            .map(|&name| {
+                [1.0, 0.5].map(|factor| {
+                    sc.spawn(move || {
+                        let s = scenario(name)
+                            .modified(|sp| sp.timing.period_s *= factor)
+                            .unwrap();
+                        s.run(&mut |_| {}).unwrap().metrics
+                    })
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|pair| pair.map(|h| h.join().unwrap()))
+            .collect()
+    });
+    for (name, [m, mf]) in names.iter().zip(&runs) {
+        for ((k, a), (_, b)) in headline(m).into_iter().zip(headline(mf)) {
             let rel = ((a - b) / b).abs();
             assert!(
                 rel < 0.01,
