@@ -102,21 +102,45 @@ fn regulate(c: &ControllerSpec, x0_deg: [f64; 4], t: f64) -> Result<(f64, f64), 
 /// baselines (README, "Comparing controllers").
 #[test]
 fn every_controller_stabilises_the_nominal_plant() {
-    let mut failures = Vec::new();
+    let mut runs = Vec::new();
     for c in all_controllers() {
         let mut cases = vec![([2.0, 0.0, 2.0, 0.0], 3.0)];
         if !matches!(c, ControllerSpec::BarrierIsmc(_)) {
             cases.push(([2.0, 0.0, 0.0, 0.0], 8.0));
         }
         for (x0, t) in cases {
-            match regulate(&c, x0, t) {
-                Ok((y, alpha)) if y.abs() < 0.02 && alpha.abs() < 0.02 => {}
-                Ok((y, alpha)) => failures.push(format!(
-                    "{} from {x0:?}: at {t} s y = {y}°, α = {alpha}°",
-                    name(&c)
-                )),
-                Err(e) => failures.push(format!("{} from {x0:?}: {e}", name(&c))),
-            }
+            runs.push((c.clone(), x0, t));
+        }
+    }
+    // The 13 runs are independent: two threads share them (this test is most of the file's
+    // cost), and the results are checked in order afterwards.
+    let results: Vec<_> = std::thread::scope(|sc| {
+        let half = runs.len().div_ceil(2);
+        let handles: Vec<_> = runs
+            .chunks(half)
+            .map(|chunk| {
+                sc.spawn(move || {
+                    chunk
+                        .iter()
+                        .map(|(c, x0, t)| regulate(c, *x0, *t))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap())
+            .collect()
+    });
+    let mut failures = Vec::new();
+    for ((c, x0, t), result) in runs.iter().zip(results) {
+        match result {
+            Ok((y, alpha)) if y.abs() < 0.02 && alpha.abs() < 0.02 => {}
+            Ok((y, alpha)) => failures.push(format!(
+                "{} from {x0:?}: at {t} s y = {y}°, α = {alpha}°",
+                name(c)
+            )),
+            Err(e) => failures.push(format!("{} from {x0:?}: {e}", name(c))),
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));

@@ -178,7 +178,12 @@ fn rapier_converges_to_the_analytic_plant_with_coulomb_friction() {
             }
             m.to_degrees()
         };
-        let (d1, d2) = (diff(2e-5), diff(1e-5));
+        // The two steps' runs are independent: each pair on its own thread.
+        let (d1, d2) = std::thread::scope(|sc| {
+            let coarse = sc.spawn(|| diff(2e-5));
+            let fine = sc.spawn(|| diff(1e-5));
+            (coarse.join().unwrap(), fine.join().unwrap())
+        });
         let ratio = d1 / d2;
         assert!(
             (1.6..2.6).contains(&ratio) && d2 < 2e-3,

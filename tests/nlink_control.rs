@@ -476,12 +476,25 @@ fn every_n_stage_law_stabilises_the_2dsfl_and_tracks() {
             true,
         ),
     ];
-    for (name, spec, bound, no_escape) in cases {
-        let sc = match spec {
-            Some(c) => base.modified(|s| s.controller = c.clone()).unwrap(),
-            None => base.modified(|_| {}).unwrap(),
-        };
-        let out = sc.run(&mut |_| {}).unwrap();
+    // The four closed loops are independent (4e5 steps of the 2-stage chain each, nearly all of
+    // this file's cost): each on its own thread, checked in order afterwards.
+    let outs: Vec<_> = std::thread::scope(|sc| {
+        let handles: Vec<_> = cases
+            .iter()
+            .map(|(_, spec, _, _)| {
+                let base = &base;
+                sc.spawn(move || {
+                    let sc = match spec {
+                        Some(c) => base.modified(|s| s.controller = c.clone()).unwrap(),
+                        None => base.modified(|_| {}).unwrap(),
+                    };
+                    sc.run(&mut |_| {}).unwrap()
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for ((name, _, bound, no_escape), out) in cases.into_iter().zip(outs) {
         assert!(out.stopped.is_none(), "{name}: {:?}", out.stopped);
         let e = out
             .metrics

@@ -641,7 +641,10 @@ fn free_undamped_chain_energy_drift_is_first_order_at_large_deflection() {
     let (_, coarse, _) = chain_energy_levels(1.0, 1e-4, 5);
     let (_, fine, _) = chain_energy_levels(1.0, 5e-5, 5);
     let (dc, df) = (coarse[4], fine[4]);
-    eprintln!("large deflection: level after 5 s {dc:+.3e} (h = 1e-4), {df:+.3e} (h = 5e-5), ratio {:.3}", dc / df);
+    eprintln!(
+        "large deflection: level after 5 s {dc:+.3e} (h = 1e-4), {df:+.3e} (h = 5e-5), ratio {:.3}",
+        dc / df
+    );
     assert!(dc.abs() < 5e-3, "energy level after 5 s: E0·(1 {dc:+.3e})");
     assert!(
         (1.6..=2.4).contains(&(dc / df)),
