@@ -454,26 +454,41 @@ fn vector_law_reproduces_the_papers_results_for_one_stage() {
 ///   couplings drive s2 through the band: what `docs/NLINK.md` reports);
 /// - motor PD with gravity compensation: within 5° (a PD lags a moving reference);
 /// - Quanser's decoupled LQRs: within 3°.
+///
+/// The two sliding-mode laws run at the file's 1e-5 s, which their differentiators need
+/// (RK4's limit 2.785e-5 s); motor PD and the LQRs have no fast internal states and run at
+/// 1e-4 s, still 20 times the 2DSFL rig's 500 Hz sampling (`openloop_2dsfl`), for a tenth of
+/// the cost: their max |e1| moves by less than 0.1 % from 1e-5 s (measured 2.648° → 2.650° and
+/// 1.4147° → 1.4150°), against bounds 2× above and an unstable loop's ≥ 20°.
 #[test]
 fn every_n_stage_law_stabilises_the_2dsfl_and_tracks() {
     use flexarm::scenario::ControllerSpec as C;
     let base = nlink("track_sine_2dsfl")
         .modified(|s| s.timing.duration_s = 4.0)
         .unwrap();
-    let cases: Vec<(&str, Option<C>, f64, bool)> = vec![
-        ("vector_ismc", None, 0.05, true),
+    // (law, controller (None: the file's), bound on max |e1| (°), no escape, period (s)).
+    let cases: Vec<(&str, Option<C>, f64, bool, f64)> = vec![
+        ("vector_ismc", None, 0.05, true, 1e-5),
         (
             "decentralized_ismc",
             Some(C::DecentralizedIsmc(Default::default())),
             1.0,
             false,
+            1e-5,
         ),
-        ("motor_pd", Some(C::MotorPd(Default::default())), 5.0, true),
+        (
+            "motor_pd",
+            Some(C::MotorPd(Default::default())),
+            5.0,
+            true,
+            1e-4,
+        ),
         (
             "decoupled_lqr",
             Some(C::DecoupledLqr(Default::default())),
             3.0,
             true,
+            1e-4,
         ),
     ];
     // The four closed loops are independent (4e5 steps of the 2-stage chain each, nearly all of
@@ -481,20 +496,24 @@ fn every_n_stage_law_stabilises_the_2dsfl_and_tracks() {
     let outs: Vec<_> = std::thread::scope(|sc| {
         let handles: Vec<_> = cases
             .iter()
-            .map(|(_, spec, _, _)| {
+            .map(|(_, spec, _, _, period)| {
                 let base = &base;
                 sc.spawn(move || {
-                    let sc = match spec {
-                        Some(c) => base.modified(|s| s.controller = c.clone()).unwrap(),
-                        None => base.modified(|_| {}).unwrap(),
-                    };
-                    sc.run(&mut |_| {}).unwrap()
+                    base.modified(|s| {
+                        if let Some(c) = spec {
+                            s.controller = c.clone();
+                        }
+                        s.timing.period_s = *period;
+                    })
+                    .unwrap()
+                    .run(&mut |_| {})
+                    .unwrap()
                 })
             })
             .collect();
         handles.into_iter().map(|h| h.join().unwrap()).collect()
     });
-    for ((name, _, bound, no_escape), out) in cases.into_iter().zip(outs) {
+    for ((name, _, bound, no_escape, _), out) in cases.into_iter().zip(outs) {
         assert!(out.stopped.is_none(), "{name}: {:?}", out.stopped);
         let e = out
             .metrics
