@@ -385,17 +385,27 @@ fn nlink(name: &str) -> flexarm::scenario::Scenario {
 }
 
 /// For N = 1 the vector law reproduces the paper's results: on `paper_sine` and `paper_square`
-/// as shipped (continuous coupling, RK4 at 1e-5 s, 20 s) the vector law and `BarrierIsmc` give
-/// the same headline metrics to 1e-6 relative and no escape. The two laws differ by round-off
-/// at every evaluation; the loop is linearly unstable at rest (held by the barrier,
-/// `papers_motor_loop_gain_leaves_the_loop_unstable_at_rest`), so round-off grows, but over
-/// 20 s stays far below the metrics' 4 printed digits (a wrong term gives O(1) differences).
+/// (continuous coupling, RK4 at 1e-5 s as shipped) over their first 6 s the vector law and
+/// `BarrierIsmc` give the same headline metrics to 1e-6 relative and no escape. 6 s, not the
+/// files' 20 s (each vector-law run of 20 s costs ~6 s of CPU, the most of any test): the window
+/// holds every kind of motion of the 20 s runs, the start-up transient of the differentiator, the
+/// sine's fastest stretch and its first turn (0.1 Hz: turns at 2.5 s) and the square's first
+/// switch at 5 s with its transient (as in `tests/stiff.rs`, whose 6 s window is chosen the same
+/// way); later seconds repeat them. The two laws differ by round-off at every evaluation
+/// (`vector_law_for_one_stage_equals_the_papers_law`: 1e-9 relative at worst); the loop is
+/// linearly unstable at rest (held by the barrier, `papers_motor_loop_gain_leaves_the_loop_unstable_at_rest`),
+/// so round-off grows, but the barrier keeps it from growing at the linear rate: the 20 s runs
+/// agree to the same 1e-6, and over 6 s the largest difference is 1.0e-12 relative (measured,
+/// `max_abs_e1_deg` on the square). A wrong term gives O(1) differences within the first second.
 #[test]
 fn vector_law_reproduces_the_papers_results_for_one_stage() {
     for name in ["paper_sine", "paper_square"] {
         let p =
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenarios/{name}.toml"));
-        let paper = flexarm::scenario::Scenario::from_file(&p).unwrap();
+        let paper = flexarm::scenario::Scenario::from_file(&p)
+            .unwrap()
+            .modified(|s| s.timing.duration_s = 6.0)
+            .unwrap();
         let vector = paper
             .modified(|s| {
                 s.controller = flexarm::scenario::ControllerSpec::VectorIsmc(Default::default())
@@ -444,34 +454,66 @@ fn vector_law_reproduces_the_papers_results_for_one_stage() {
 ///   couplings drive s2 through the band: what `docs/NLINK.md` reports);
 /// - motor PD with gravity compensation: within 5° (a PD lags a moving reference);
 /// - Quanser's decoupled LQRs: within 3°.
+///
+/// The two sliding-mode laws run at the file's 1e-5 s, which their differentiators need
+/// (RK4's limit 2.785e-5 s); motor PD and the LQRs have no fast internal states and run at
+/// 1e-4 s, still 20 times the 2DSFL rig's 500 Hz sampling (`openloop_2dsfl`), for a tenth of
+/// the cost: their max |e1| moves by less than 0.1 % from 1e-5 s (measured 2.648° → 2.650° and
+/// 1.4147° → 1.4150°), against bounds 2× above and an unstable loop's ≥ 20°.
 #[test]
 fn every_n_stage_law_stabilises_the_2dsfl_and_tracks() {
     use flexarm::scenario::ControllerSpec as C;
     let base = nlink("track_sine_2dsfl")
         .modified(|s| s.timing.duration_s = 4.0)
         .unwrap();
-    let cases: Vec<(&str, Option<C>, f64, bool)> = vec![
-        ("vector_ismc", None, 0.05, true),
+    // (law, controller (None: the file's), bound on max |e1| (°), no escape, period (s)).
+    let cases: Vec<(&str, Option<C>, f64, bool, f64)> = vec![
+        ("vector_ismc", None, 0.05, true, 1e-5),
         (
             "decentralized_ismc",
             Some(C::DecentralizedIsmc(Default::default())),
             1.0,
             false,
+            1e-5,
         ),
-        ("motor_pd", Some(C::MotorPd(Default::default())), 5.0, true),
+        (
+            "motor_pd",
+            Some(C::MotorPd(Default::default())),
+            5.0,
+            true,
+            1e-4,
+        ),
         (
             "decoupled_lqr",
             Some(C::DecoupledLqr(Default::default())),
             3.0,
             true,
+            1e-4,
         ),
     ];
-    for (name, spec, bound, no_escape) in cases {
-        let sc = match spec {
-            Some(c) => base.modified(|s| s.controller = c.clone()).unwrap(),
-            None => base.modified(|_| {}).unwrap(),
-        };
-        let out = sc.run(&mut |_| {}).unwrap();
+    // The four closed loops are independent (4e5 steps of the 2-stage chain each, nearly all of
+    // this file's cost): each on its own thread, checked in order afterwards.
+    let outs: Vec<_> = std::thread::scope(|sc| {
+        let handles: Vec<_> = cases
+            .iter()
+            .map(|(_, spec, _, _, period)| {
+                let base = &base;
+                sc.spawn(move || {
+                    base.modified(|s| {
+                        if let Some(c) = spec {
+                            s.controller = c.clone();
+                        }
+                        s.timing.period_s = *period;
+                    })
+                    .unwrap()
+                    .run(&mut |_| {})
+                    .unwrap()
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for ((name, _, bound, no_escape, _), out) in cases.into_iter().zip(outs) {
         assert!(out.stopped.is_none(), "{name}: {:?}", out.stopped);
         let e = out
             .metrics
