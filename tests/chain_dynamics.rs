@@ -22,21 +22,17 @@ use flexarm::Error;
 // ---------------------------------------------------------------------------------------------
 // Test chains, built in code.
 
-/// SplitMix64 (Steele, Lea & Flood 2014): a seeded generator, so every random case is
-/// reproducible from its seed.
-struct Rng(u64);
+/// A seeded generator, so every random case is reproducible from its seed: the crate's
+/// SplitMix64 (`flexarm::numerics::rng`), seeded with its state.
+struct Rng(flexarm::numerics::rng::SplitMix64);
 
 impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+    fn new(seed: u64) -> Self {
+        Rng(flexarm::numerics::rng::SplitMix64::from_state(seed))
     }
     /// Uniform in [lo, hi).
     fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+        lo + (hi - lo) * self.0.uniform()
     }
     fn vec3(&mut self, r: f64) -> Vector3<f64> {
         Vector3::new(
@@ -282,7 +278,7 @@ fn random_chain(n: usize, rng: &mut Rng) -> ArmDescription {
 /// A random chain from `seed` with its model and workspace, and the generator, ready for the
 /// random q, v, … of the test.
 fn random_setup(n: usize, seed: u64) -> (Rng, ArmDescription, ChainModel, ChainData) {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let desc = random_chain(n, &mut rng);
     let model = ChainModel::new(&desc).expect("random chains are valid");
     let data = ChainData::new(&model);
@@ -501,7 +497,7 @@ fn energy_is_conserved_to_rk4_order_without_damping() {
         ..Spec::base()
     };
     let vertical = uniform_chain(3, Plane::Vertical, &spec);
-    let mut random = random_chain(3, &mut Rng(31));
+    let mut random = random_chain(3, &mut Rng::new(31));
     for s in &mut random.stages {
         s.beq = 0.0;
         s.flex_damping = 0.0;
@@ -617,7 +613,7 @@ fn static_deflection_of_vertical_chain_is_gravity_over_stiffness() {
 fn tip_of_planar_chain_is_sum_of_link_vectors() {
     let spec = Spec::base();
     let l = spec.link_len;
-    let mut rng = Rng(9);
+    let mut rng = Rng::new(9);
     for n in [1, 2, 5, 8] {
         for with_tip in [true, false] {
             let mut desc = uniform_chain(n, Plane::Horizontal, &spec);
@@ -670,7 +666,7 @@ fn single_stage_derivative_equals_four_state_model() {
         1,
     )
     .unwrap();
-    let mut rng = Rng(4);
+    let mut rng = Rng::new(4);
     for _ in 0..200 {
         let x = rng.stage_state();
         let (vm, t) = (rng.uniform(-10.0, 10.0), rng.uniform(0.0, 20.0));
@@ -758,7 +754,7 @@ fn rotor_armature_equals_larger_hub_inertia_on_fixed_base() {
             .unwrap()
         };
         let (mut a, mut b) = (plant(&with_rotor), plant(&heavier));
-        let mut rng = Rng(11);
+        let mut rng = Rng::new(11);
         for _ in 0..100 {
             let x = rng.stage_state();
             let (u, t) = (rng.uniform(-10.0, 10.0), rng.uniform(0.0, 5.0));
@@ -781,7 +777,7 @@ fn rotor_armature_equals_larger_hub_inertia_on_fixed_base() {
 /// `state_derivative`. Pins that the fast path is the documented equation.
 #[test]
 fn plant_derivative_is_the_public_functions_composed() {
-    let mut rng = Rng(21);
+    let mut rng = Rng::new(21);
     let n = 4;
     let desc = random_chain(n, &mut rng);
     let model = Arc::new(ChainModel::new(&desc).unwrap());

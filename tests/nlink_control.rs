@@ -43,7 +43,7 @@ fn vector_law_for_one_stage_equals_the_papers_law() {
     let g = BarrierIsmcGains::default();
     let paper = BarrierIsmc::new(g, ArmParams::paper().coefficients(), SmdStart::Zero);
     let vector = VectorIsmc::new(model, vec![g]);
-    let mut rng = Rng(7);
+    let mut rng = Rng::new(7);
     let mut ev = Eval::for_controller(&vector);
     for case in 0..1000 {
         let x = State::new(rng.sym(0.7), rng.sym(2.0), rng.sym(0.7), rng.sym(3.0));
@@ -199,7 +199,7 @@ fn vector_virtual_control_is_the_dense_two_link_model() {
     let arm = TwoLink::from(&desc);
     let g = BarrierIsmcGains::default();
     let law = VectorIsmc::new(model.clone(), vec![g; 2]);
-    let mut rng = Rng(11);
+    let mut rng = Rng::new(11);
     for case in 0..200 {
         let x: Vec<f64> = (0..8)
             .map(|i| rng.sym(if i % 2 == 0 { 1.5 } else { 3.0 }))
@@ -267,7 +267,7 @@ fn hybrid_inputs_give_the_demanded_deflection_accelerations() {
         let full = std::sync::Arc::new(ChainModel::new(&desc).unwrap());
         let model = ControlModel::new(&full);
         let mut plant = AnalyticChainPlant::new(full, vec![Disturbance::NONE; n], 1).unwrap();
-        let mut rng = Rng(3);
+        let mut rng = Rng::new(3);
         let mut dx = vec![0.0; 4 * n];
         for case in 0..100 {
             let x: Vec<f64> = (0..4 * n)
@@ -551,7 +551,7 @@ fn motor_pd_gravity_compensation_holds_a_static_pose() {
     let model = ControlModel::new(&full);
     let law = MotorPd::tuned(model.clone(), &[0.0; 4]);
     let mut plant = AnalyticChainPlant::new(full, vec![Disturbance::NONE; 4], 1).unwrap();
-    let mut rng = Rng(5);
+    let mut rng = Rng::new(5);
     let mut ev = Eval::for_controller(&law);
     let mut dx = vec![0.0; 16];
     for case in 0..50 {

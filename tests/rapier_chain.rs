@@ -308,7 +308,7 @@ fn coords_of(x: &[f64]) -> (Vec<f64>, Vec<f64>) {
 /// reaction or a missing body term changes the acceleration by O(1).
 #[test]
 fn chain_one_step_acceleration_matches_planar_lagrangian_model() {
-    let mut rng = Rng(0xC4A1_2024_0000_0002);
+    let mut rng = Rng::new(0xC4A1_2024_0000_0002);
     let h = 1e-8;
     for (n, plane) in [
         (2, Plane::Vertical),
@@ -385,7 +385,7 @@ fn chain_one_step_acceleration_matches_planar_lagrangian_model() {
 /// chain: the pose is a product of 2N rotations and translations, each exact to 1e-16.
 #[test]
 fn tip_position_matches_planar_formula() {
-    let mut rng = Rng(0x7119_0000_0000_0004);
+    let mut rng = Rng::new(0x7119_0000_0000_0004);
     for (n, plane, tip) in [
         (2, Plane::Horizontal, true),
         (4, Plane::Vertical, true),
@@ -545,7 +545,7 @@ fn hanging_link_small_angle_period_is_physical_pendulum() {
 /// O(1) numbers; a missing body, armature or potential term is off by ≥ 1e-3.
 #[test]
 fn energy_matches_planar_model() {
-    let mut rng = Rng(0xE4E2_0000_0000_0005);
+    let mut rng = Rng::new(0xE4E2_0000_0000_0005);
     for (n, plane) in [
         (2, Plane::Vertical),
         (4, Plane::Vertical),

@@ -342,7 +342,7 @@ fn one_step_acceleration_matches_analytic_model_over_random_states() {
     };
     let mut plant = RapierPlant::new(&desc, &[d], RapierOptions::default()).unwrap();
     let analytic = AnalyticPlant::new(params.coefficients(), d, 1);
-    let mut rng = Rng(0x5EED_F1E7_A12A_0003);
+    let mut rng = Rng::new(0x5EED_F1E7_A12A_0003);
     let h = 1e-7;
     let mut worst: f64 = 0.0;
     for _ in 0..300 {
@@ -399,7 +399,7 @@ fn one_step_response_is_exactly_semi_implicit_euler_of_the_analytic_model() {
     );
     let dth = params.beq + desc.stages[0].motor.back_emf_damping();
     let dal = params.flex_damping;
-    let mut rng = Rng(0x0123_4567_89AB_CDEF);
+    let mut rng = Rng::new(0x0123_4567_89AB_CDEF);
     let h = 1e-3;
     let mut worst: f64 = 0.0;
     for _ in 0..300 {

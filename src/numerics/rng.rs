@@ -31,6 +31,12 @@ impl SplitMix64 {
         }
     }
 
+    /// The stream whose state is `state` itself (Vigna's `splitmix64.c` seeding): one
+    /// generator from one integer, e.g. a test's reproducible random cases.
+    pub fn from_state(state: u64) -> Self {
+        SplitMix64 { state }
+    }
+
     pub fn next_u64(&mut self) -> u64 {
         self.state = self.state.wrapping_add(GAMMA);
         mix(self.state)
@@ -154,7 +160,7 @@ mod tests {
     /// wrapping arithmetic by masking).
     #[test]
     fn splitmix64_matches_the_reference_sequence() {
-        let mut r = SplitMix64 { state: 1234567 };
+        let mut r = SplitMix64::from_state(1234567);
         let want = [
             6457827717110365317u64,
             3203168211198807973,

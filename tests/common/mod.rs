@@ -1,19 +1,19 @@
 //! Helpers shared by the integration tests (each test file that needs one says `mod common;`).
 
-/// SplitMix64: a tiny seeded generator (deterministic, no dependency).
-pub struct Rng(pub u64);
+/// A seeded generator for reproducible random cases: the crate's SplitMix64
+/// (`flexarm::numerics::rng`), seeded with its state.
+pub struct Rng(flexarm::numerics::rng::SplitMix64);
 
+#[allow(dead_code)] // not every test file draws random cases
 impl Rng {
+    pub fn new(seed: u64) -> Self {
+        Rng(flexarm::numerics::rng::SplitMix64::from_state(seed))
+    }
     /// Uniform in [0, 1).
     pub fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        self.0.uniform()
     }
     /// Uniform in [−a, a].
-    #[allow(dead_code)]
     pub fn sym(&mut self, a: f64) -> f64 {
         a * (2.0 * self.next() - 1.0)
     }
