@@ -34,7 +34,7 @@ fn upward_crossings(t: &[f64], x: &[f64]) -> Vec<f64> {
 /// A tip payload m at radius r on a link plucked against a held hub vibrates with the period
 /// T = 2π √((Jarm + m r² + 2/5 m ρ²)/Ks) (ρ: the payload sphere's radius). The hub is held by
 /// making its inertia 1e6 times larger (its motion then changes T by ~Jarm/Jeq = 1e-6). Both
-/// plants, 0.5 % (the tolerance; symplectic Euler at 1e-4 s is off by ~(ωh)²/24 ≈
+/// plants, 0.5 % (the stated acceptance tolerance of docs/PHYSICS.md; symplectic Euler at 1e-4 s is off by ~(ωh)²/24 ≈
 /// 1e-7, the period estimate from 8 crossings on a 1e-4 s grid by < 1e-4 relative).
 #[test]
 fn tip_payload_sets_the_plucked_period() {
@@ -73,7 +73,7 @@ fn tip_payload_sets_the_plucked_period() {
 /// of the link alone: exact whatever the hub does). With a payload m_p at r_p the moment
 /// m r_c becomes m r_c + m_p r_p. The hub is held (inertia ×1e6) and the flex joint damped
 /// (Bf = 0.01 N m s/rad, which does not enter the statics) so the vibration dies out in the
-/// 12 s run (decay rate Bf/2J ≈ 1 s⁻¹). Both plants, 1 % (the tolerance; what is left of
+/// 12 s run (decay rate Bf/2J ≈ 1 s⁻¹). Both plants, 1 % (the acceptance tolerance of docs/PHYSICS.md; what is left of
 /// the vibration after 12 s is e^-12 of 3°).
 #[test]
 fn tilted_base_deflection_balances_gravity_against_the_spring() {
