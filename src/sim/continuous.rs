@@ -68,19 +68,87 @@ pub fn continuous_period<P: OdePlant + ?Sized, C: Controller + ?Sized>(
     work: &mut ContinuousWork,
 ) {
     if work.nx == 4 && work.nz == MAX_CTRL_STATES {
-        period::<1, P, C>(plant, controller, references, cfg, t, w, first, check, work)
+        period_single(
+            plant,
+            controller,
+            &references[0],
+            cfg,
+            t,
+            w,
+            first,
+            check,
+            work,
+        )
     } else {
-        period::<0, P, C>(plant, controller, references, cfg, t, w, first, check, work)
+        period(plant, controller, references, cfg, t, w, first, check, work)
     }
 }
 
-/// [`continuous_period`] on slices of the run's sizes: for `S = 1` (a single stage, the
-/// controller states padded to [`MAX_CTRL_STATES`]) the lengths are compile-time constants, so
-/// the SRV02's continuous coupling, the paper's loop, runs without per-stage loops or length
-/// checks ([`stages`]).
+/// The joint state of a single-stage run: 4 plant states and the padded controller states.
+type Joint1 = nalgebra::SVector<f64, { 4 + MAX_CTRL_STATES }>;
+
+/// [`continuous_period`] for a single stage, on the fixed-size joint vector [`Joint1`] and
+/// `numerics::rk4_step`: the same arithmetic as [`period`] (equal bits, pinned by
+/// `single_stage_period_is_the_general_one_bit_for_bit`), kept because it pays on the paper's
+/// loop, the main job: a 1 s continuous run of `scenarios/paper_sine.toml` takes 2 461
+/// instructions per tick on this path and 2 796 on [`period`] (callgrind,
+/// `docs/PERFORMANCE.md`), the joint state living in registers instead of in the RK4
+/// workspace's slices.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn period<const S: usize, P: OdePlant + ?Sized, C: Controller + ?Sized>(
+fn period_single<P: OdePlant + ?Sized, C: Controller + ?Sized>(
+    plant: &mut P,
+    controller: &C,
+    reference: &Reference,
+    cfg: &SimConfig,
+    t: f64,
+    w: &mut [f64],
+    first: Option<&Eval>,
+    check: &mut impl FnMut(f64, &Eval),
+    work: &mut ContinuousWork,
+) {
+    let h = cfg.period / cfg.substeps.max(1) as f64;
+    let limit = cfg.saturation.as_deref().map(|l| l[0]);
+    let sat = |u: f64| match limit {
+        Some(l) => u.clamp(-l, l),
+        None => u,
+    };
+    let ev = &mut work.ev;
+    let mut memo = crate::numerics::TimeMemo::new();
+    let mut wv = Joint1::from_column_slice(&w[..4 + MAX_CTRL_STATES]);
+    for i in 0..cfg.substeps.max(1) {
+        let ts = t + i as f64 * h;
+        let k1 = match (i, first) {
+            (0, Some(e0)) => {
+                let mut k1 = Joint1::zeros();
+                let u = [sat(e0.stages[0].u)];
+                plant.derivative(t, &wv.as_slice()[..4], &u, &mut k1.as_mut_slice()[..4]);
+                k1.as_mut_slice()[4..].copy_from_slice(&e0.zdot[..MAX_CTRL_STATES]);
+                Some(k1)
+            }
+            _ => None,
+        };
+        let mut f = |tt: f64, ww: &Joint1| -> Joint1 {
+            let r = [memo.get(tt, |tt| reference.sample(tt))];
+            controller.eval(tt, &ww.as_slice()[..4], &r, &ww.as_slice()[4..], ev);
+            check(tt, ev);
+            let mut d = Joint1::zeros();
+            let u = [sat(ev.stages[0].u)];
+            plant.derivative(tt, &ww.as_slice()[..4], &u, &mut d.as_mut_slice()[..4]);
+            d.as_mut_slice()[4..].copy_from_slice(&ev.zdot[..MAX_CTRL_STATES]);
+            d
+        };
+        wv = match k1 {
+            Some(k1) => crate::numerics::rk4_step_from(ts, &wv, h, k1, &mut f),
+            None => crate::numerics::rk4_step(ts, &wv, h, &mut f),
+        };
+    }
+    w[..4 + MAX_CTRL_STATES].copy_from_slice(wv.as_slice());
+}
+
+/// [`continuous_period`] for any number of stages, on slices of the run's sizes.
+#[allow(clippy::too_many_arguments)]
+fn period<P: OdePlant + ?Sized, C: Controller + ?Sized>(
     plant: &mut P,
     controller: &C,
     references: &[Reference],
@@ -102,8 +170,8 @@ fn period<const S: usize, P: OdePlant + ?Sized, C: Controller + ?Sized>(
         nx,
         nz,
     } = work;
-    let nx = 4 * stages::<S>(*nx / 4);
-    let wl = nx + state_len::<S>(*nz);
+    let nx = *nx;
+    let wl = nx + *nz;
     let w = &mut w[..wl];
     let (u, u0) = (&mut u[..nx / 4], &mut u0[..nx / 4]);
     for i in 0..cfg.substeps.max(1) {
@@ -220,4 +288,90 @@ fn continuous<const S: usize, P: OdePlant + ?Sized, C: Controller + ?Sized>(
     }
     progress(cfg.ticks);
     books.finish(None)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::{BarrierIsmc, BarrierIsmcGains, SmdStart};
+    use crate::model::{ArmParams, Disturbance};
+    use crate::plant::AnalyticPlant;
+    use crate::sim::{OnEscape, SimConfig};
+
+    /// The single-stage period on its fixed-size vector gives the general slice period's bits
+    /// (the same RK4 arithmetic, `numerics::rk4`), with and without the tick's evaluation as
+    /// the first stage, over 200 periods of the paper's loop from a perturbed start.
+    #[test]
+    fn single_stage_period_is_the_general_one_bit_for_bit() {
+        let c = ArmParams::paper().coefficients();
+        let d = Disturbance {
+            amplitude: 0.35,
+            omega: 0.63,
+            phase: 0.0,
+        };
+        let law = BarrierIsmc::new(BarrierIsmcGains::default(), c, SmdStart::Consistent);
+        let refs = [Reference::Sine {
+            amplitude: 0.6,
+            freq_hz: 0.1,
+            phase: 0.0,
+            onset: 0.0,
+        }];
+        let cfg = SimConfig {
+            period: 1e-5,
+            substeps: 2,
+            ctrl_integrator: crate::sim::CtrlIntegrator::Euler,
+            ticks: 200,
+            record_every: 1,
+            coupling: crate::sim::Coupling::Continuous,
+            saturation: Some(vec![10.0]),
+            sensors: None,
+            actuator: None,
+            on_escape: OnEscape::Continue,
+            metrics: Default::default(),
+            x0: vec![0.01, 0.0, 0.0, 0.0],
+        };
+        let mut work = ContinuousWork::new(&law, 1);
+        let mut w = vec![0.0; work.joint_len()];
+        w[..4].copy_from_slice(&cfg.x0);
+        let r0 = [refs[0].sample(0.0)];
+        law.init(0.0, &w[..4].to_vec(), &r0, &mut w[4..]);
+        let (mut a, mut b) = (w.clone(), w);
+        let (mut pa, mut pb) = (
+            AnalyticPlant::new(c, d, cfg.substeps),
+            AnalyticPlant::new(c, d, cfg.substeps),
+        );
+        let mut first = Eval::new(1, work.joint_len() - 4).with_workspace_of(&law);
+        for k in 0..cfg.ticks {
+            let t = k as f64 * cfg.period;
+            let given = (k % 2 == 0).then(|| {
+                let r = [refs[0].sample(t)];
+                law.eval(t, &a[..4], &r, &a[4..], &mut first);
+                &first
+            });
+            period_single(
+                &mut pa,
+                &law,
+                &refs[0],
+                &cfg,
+                t,
+                &mut a,
+                given,
+                &mut |_, _| {},
+                &mut work,
+            );
+            period(
+                &mut pb,
+                &law,
+                &refs,
+                &cfg,
+                t,
+                &mut b,
+                given,
+                &mut |_, _| {},
+                &mut work,
+            );
+            assert_eq!(a, b, "period {k}");
+        }
+        assert!(a[0] != 0.01, "the state moved");
+    }
 }
