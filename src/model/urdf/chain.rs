@@ -185,8 +185,21 @@ where
 
 /// The flex joint must turn about the motor axis: parallel axes, and the flex joint's origin on
 /// the motor axis. Anything else is a different (non-planar or eccentric) arm that the per-stage
+impl<'r> Loader<'_, 'r> {
+    /// Stage j's motor and flex joints (`mj`, `fj`), checked to be coaxial.
+    pub(super) fn stage_joints(
+        &self,
+        mj: &'r urdf_rs::Joint,
+        fj: &'r urdf_rs::Joint,
+    ) -> Result<(JointDesc, JointDesc)> {
+        let (motor, flex) = (self.joint_desc(mj)?, self.joint_desc(fj)?);
+        check_coaxial(&motor, &flex, self.xml)?;
+        Ok((motor, flex))
+    }
+}
+
 /// 4-state model does not describe.
-pub(super) fn check_coaxial(motor: &JointDesc, flex: &JointDesc, xml: &Xml) -> Result<()> {
+fn check_coaxial(motor: &JointDesc, flex: &JointDesc, xml: &Xml) -> Result<()> {
     // Everything in the hub frame (= motor joint frame).
     let motor_axis = motor.axis;
     let flex_axis = flex.origin_rot * flex.axis;

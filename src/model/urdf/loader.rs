@@ -8,7 +8,6 @@ use std::collections::HashMap;
 
 use nalgebra::{Rotation3, Vector3};
 
-use super::chain::check_coaxial;
 use super::extensions::Extensions;
 use super::xml::Xml;
 use super::UrdfOptions;
@@ -292,9 +291,7 @@ where
         let mut stages = Vec::with_capacity(chain.len() / 2);
         for pair in chain.chunks(2) {
             let (mj, fj) = (pair[0], pair[1]);
-            let motor = self.joint_desc(mj)?;
-            let flex = self.joint_desc(fj)?;
-            check_coaxial(&motor, &flex, xml)?;
+            let (motor, flex) = self.stage_joints(mj, fj)?;
             let hub = self.body(&motor.child, &shapes)?;
             let link = self.body(&flex.child, &shapes)?;
             let (beq, coulomb) = self.damping(mj, true)?;
