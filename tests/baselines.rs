@@ -99,7 +99,7 @@ fn regulate(c: &ControllerSpec, x0_deg: [f64; 4], t: f64) -> Result<(f64, f64), 
 /// reaching phase takes ~5 s — hence 8 s. The paper's barrier ISMC is held to the rigid offset
 /// only: from a deflected link s2 leaves its band in the first RK4 stage (|s2| ≈ 700 ε2) and
 /// the clamped law diverges — a property of the paper's controller as written, not of the
-/// baselines (README, "Comparing controllers").
+/// baselines (`docs/COMPARE.md`).
 #[test]
 fn every_controller_stabilises_the_nominal_plant() {
     let mut runs = Vec::new();

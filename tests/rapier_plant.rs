@@ -123,7 +123,7 @@ fn mean_period(t: &[f64], a: &[f64]) -> (f64, usize) {
 }
 
 /// The default (explicit, symplectic) spring at h = 1e-4 s over 2 s (10 periods): the period
-/// matches 2π/ω to 0.5 % (the README's validation criterion; symplectic Euler's frequency error is (ωh)²/24 ≈ 5e-7 and
+/// matches 2π/ω to 0.5 % (symplectic Euler's frequency error is (ωh)²/24 ≈ 5e-7 and
 /// the crossing interpolation error ~1e-6, so anything near 0.5 % is a modelling error: a 1 %
 /// inertia error already shifts T by 0.5 %). Energy never grows: symplectic Euler conserves a
 /// modified energy, so E_n oscillates within ±ωh/2 of E_0 (ωh = 3.3e-3) without drift; we check
@@ -443,7 +443,7 @@ fn rapier_runs_are_byte_identical() {
 }
 
 /// rapier puts bodies to sleep after about 0.5 s at rest, and a sleeping body ignores torques
-/// added without waking it (a rapier 0.36 behaviour, `src/plant/rapier.rs`). Sleeping is off: after 2 s at rest (Vm = 0), a 1 V
+/// added without waking it (a rapier 0.36 behaviour, `src/plant/rapier/build.rs`). Sleeping is off: after 2 s at rest (Vm = 0), a 1 V
 /// step moves the arm as the analytic model does (within rapier's first-order error at
 /// h = 1e-3 s: measured 3.1e-4 rad in y and 1.2e-4 rad in θ after 0.2 s, bound 5e-4 rad; a
 /// sleeping arm would stay at 0 while the analytic one turns 0.2 rad).
