@@ -90,3 +90,28 @@ impl ArmCache {
         Ok(new(ArmDescription::from_file_with(p, &opts)?, abs))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use crate::scenario::{PlantKind, Scenario};
+
+    /// A scenario re-resolved (its resolved spec names the URDF by its absolute path) and the
+    /// same scenario on another plant (its file spec names it relative to the file) share the
+    /// description the first resolution parsed, instead of parsing the file again; a scenario
+    /// resolved on its own parses its own.
+    #[test]
+    fn scenarios_of_a_group_share_one_description() {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenarios/nlink/track_sine_2dsfl.toml");
+        let sc = Scenario::from_file(&p).unwrap();
+        let again = sc.modified(|s| s.timing.duration_s = 0.5).unwrap();
+        let moved = sc.with_plant(PlantKind::Rapier).unwrap();
+        assert!(Arc::ptr_eq(&sc.arm, &again.arm));
+        assert!(Arc::ptr_eq(&sc.arm, &moved.arm));
+        let apart = Scenario::from_file(&p).unwrap();
+        assert!(!Arc::ptr_eq(&sc.arm, &apart.arm));
+        assert_eq!(*sc.arm, *apart.arm);
+    }
+}
