@@ -334,7 +334,8 @@ mod tests {
         let mut w = vec![0.0; work.joint_len()];
         w[..4].copy_from_slice(&cfg.x0);
         let r0 = [refs[0].sample(0.0)];
-        law.init(0.0, &w[..4].to_vec(), &r0, &mut w[4..]);
+        let (x, z) = w.split_at_mut(4);
+        law.init(0.0, x, &r0, z);
         let (mut a, mut b) = (w.clone(), w);
         let (mut pa, mut pb) = (
             AnalyticPlant::new(c, d, cfg.substeps),
