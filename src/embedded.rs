@@ -26,6 +26,32 @@ pub const SCENARIOS: &[(&str, &str)] = embed![
     "scenarios/openloop_sine_tl.toml",
     "scenarios/nlink/openloop_2dsfl.toml",
     "scenarios/nlink/openloop_chain4_vertical.toml",
+    // The rest of the shipped single-file scenarios, for `Scenario::builtin` (and Python's
+    // `flexarm.Scenario.builtin`), which run away from the project folder.
+    "scenarios/paper_sine_raw.toml",
+    "scenarios/paper_square_raw.toml",
+    "scenarios/paper_sine_raw_stiff.toml",
+    "scenarios/paper_square_raw_stiff.toml",
+    "scenarios/lqr_sine.toml",
+    "scenarios/lqr_square.toml",
+    "scenarios/pole_placement_sine.toml",
+    "scenarios/pole_placement_square.toml",
+    "scenarios/pid_sine.toml",
+    "scenarios/pid_square.toml",
+    "scenarios/ismc_sign_sine.toml",
+    "scenarios/ismc_sign_square.toml",
+    "scenarios/ismc_boundary_layer_sine.toml",
+    "scenarios/ismc_boundary_layer_square.toml",
+    "scenarios/super_twisting_sine.toml",
+    "scenarios/super_twisting_square.toml",
+    "scenarios/hardware/ideal_1khz_sine.toml",
+    "scenarios/hardware/rig_1khz_sine.toml",
+    "scenarios/hardware/rig_1khz_sine_delay.toml",
+    "scenarios/hardware/rig_1khz_sine_smd.toml",
+    "scenarios/nlink/pluck_2dsfl.toml",
+    "scenarios/nlink/track_sine_2dsfl.toml",
+    "scenarios/nlink/track_square_2dsfl.toml",
+    "scenarios/nlink/track_sine_chain4_vertical.toml",
 ];
 
 /// The SRV02 + rotary flexible joint URDF (the built-in arm, `plant.urdf = "builtin"`) and the

@@ -303,6 +303,23 @@ fn baseline_scenario_files_hold_the_default_gains() {
     }
 }
 
+/// A surface gain written in the law's flat `[controller.gains]` table lands in the flattened
+/// `SurfaceGains`; the keys not written keep their defaults (paper Table 2), on both laws.
+#[test]
+fn flat_surface_gains_reach_the_flattened_struct() {
+    use flexarm::control::{ClassicalIsmcGains, SuperTwistingGains, SurfaceGains};
+    let c: ClassicalIsmcGains = toml::from_str("c1 = 20\nk1 = 2.5\n").unwrap();
+    let want = SurfaceGains { c1: 20.0, ..SurfaceGains::default() };
+    assert_eq!(c, ClassicalIsmcGains { surface: want, k1: 2.5, ..Default::default() });
+    let t: SuperTwistingGains = toml::from_str("ko = 500.0\nb2 = 900.0\n").unwrap();
+    let want = SurfaceGains { ko: 500.0, ..SurfaceGains::default() };
+    assert_eq!(t, SuperTwistingGains { surface: want, b2: 900.0, ..Default::default() });
+    // and they are written back flat, in the order of the table
+    let text = toml::to_string(&ClassicalIsmcGains::default()).unwrap();
+    let keys: Vec<&str> = text.lines().map(|l| l.split(" =").next().unwrap()).collect();
+    assert_eq!(keys, ["c1", "c2", "c3", "c4", "ko", "gamma_o", "tau_o", "k1", "k2", "phi1", "phi2"]);
+}
+
 /// Bad controller input is an error naming the file and the field, never a panic.
 #[test]
 fn bad_baseline_input_names_the_field() {
@@ -325,6 +342,11 @@ fn bad_baseline_input_names_the_field() {
         (with("[controller]\nkind = \"pole_placement\"\n[controller.poles]\nextra_poles = [-30.0, 2.0]\n"), "controller.poles.extra_poles[1]"),
         (with("[controller]\nkind = \"super_twisting\"\n[controller.gains]\nb2 = 0.0\n"), "controller.gains.b2"),
         (with("[controller]\nkind = \"classical_ismc\"\nswitching = \"tanh\"\n"), "tanh"),
+        // The surface gains are flattened into the law's table, which still refuses a typo
+        // (on either side of the flattening) and a bad surface gain.
+        (with("[controller]\nkind = \"classical_ismc\"\n[controller.gains]\nc5 = 1.0\n"), "unknown field `c5`"),
+        (with("[controller]\nkind = \"super_twisting\"\n[controller.gains]\nbb2 = 1.0\n"), "unknown field `bb2`"),
+        (with("[controller]\nkind = \"super_twisting\"\n[controller.gains]\ntau_o = 0.0\n"), "controller.gains.tau_o"),
     ];
     for (text, want) in cases {
         let e = Scenario::from_str(&text, "pid_sine.toml", Path::new("scenarios"), "pid_sine")

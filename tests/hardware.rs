@@ -34,8 +34,8 @@ struct Probe {
 }
 
 impl Controller for Probe {
-    fn name(&self) -> &'static str {
-        "probe"
+    fn name(&self) -> String {
+        "probe".into()
     }
     fn describe(&self) -> Description {
         Description {

@@ -224,8 +224,8 @@ impl Plant for Poisoned {
 
 struct Zero;
 impl Controller for Zero {
-    fn name(&self) -> &'static str {
-        "zero"
+    fn name(&self) -> String {
+        "zero".into()
     }
     fn describe(&self) -> Description {
         Description::default()

@@ -3,6 +3,7 @@
 //! II) into `results/`.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
@@ -10,7 +11,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use flexarm::app::{on_plants, run_batch, BatchOptions};
 use flexarm::compare::{self, CompareOptions, CompareSet};
 use flexarm::report::{summary_table, write_atomic};
-use flexarm::scenario::{collect_files, PlantKind, Scenario};
+use flexarm::scenario::{collect_files, ArmCache, PlantKind, ResolveOptions, Scenario};
 use flexarm::validate::{self, ValidateOptions};
 use flexarm::{Error, Result};
 
@@ -52,13 +53,14 @@ struct Common {
     /// Worker threads for parallel runs (default: one per core).
     #[arg(long, short = 'j', global = true)]
     jobs: Option<usize>,
-    /// The most integration steps one run may take, for every scenario (replaces each file's
-    /// timing.max_steps, default 2e8: 100 times the paper's 20 s at 1e-5 s). A run above it
-    /// is refused before it starts, with its count in the message.
+    /// The most integration steps one run may take, for every scenario of run, compare and
+    /// sweep (replaces each file's timing.max_steps, default 2e8: 100 times the paper's 20 s
+    /// at 1e-5 s). A run above it is refused before it starts, with its count in the message.
     #[arg(long, global = true, value_name = "STEPS")]
     max_steps: Option<f64>,
     /// Refuse a URDF whose <collision> geometry disagrees with a link's <inertial> (mass, COM
-    /// or inertia off by more than 5 %) instead of warning (exit code 2).
+    /// or inertia off by more than 5 %) instead of warning (exit code 2); for run, compare and
+    /// sweep.
     #[arg(long, global = true)]
     strict: bool,
 }
@@ -292,13 +294,20 @@ fn main() -> ExitCode {
 }
 
 fn real_main(cli: Cli) -> Result<ExitCode> {
-    if cli.common.strict {
-        flexarm::scenario::set_urdf_options(flexarm::model::urdf::UrdfOptions {
-            strict_geometry: true,
-        });
-    }
-    if let Some(n) = cli.common.max_steps {
-        flexarm::scenario::override_max_steps(n)?;
+    // The group every scenario of this command is resolved in: `--strict` and `--max-steps`
+    // are its options, and a URDF that several scenarios name is parsed once.
+    let arms = Arc::new(ArmCache::new(ResolveOptions {
+        urdf: flexarm::model::urdf::UrdfOptions {
+            strict_geometry: cli.common.strict,
+        },
+        max_steps: cli.common.max_steps,
+    })?);
+    if matches!(cli.command, Some(Command::Arm { .. } | Command::Validate { .. }))
+        && (cli.common.strict || cli.common.max_steps.is_some())
+    {
+        return Err(Error::Usage(
+            "--strict and --max-steps apply to run, compare and sweep; `arm` writes files and `validate` runs its fixed cases as they are defined".into(),
+        ));
     }
     if let Some(j) = cli.common.jobs {
         rayon::ThreadPoolBuilder::new()
@@ -330,13 +339,13 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
         duration,
     }) = &cli.command
     {
-        return run_compare(scenarios, set.as_deref(), *plant, *duration, &cli.common);
+        return run_compare(scenarios, set.as_deref(), *plant, *duration, &arms, &cli.common);
     }
     if let Some(Command::Sweep(args)) = &cli.command {
-        return run_sweep(args, &cli.common);
+        return run_sweep(args, &arms, &cli.common);
     }
     let scenarios = match &cli.command {
-        None => on_plants(Scenario::embedded(), Some(PlantChoice::Both.kinds()))?,
+        None => on_plants(Scenario::embedded_in(&arms)?, Some(PlantChoice::Both.kinds()))?,
         Some(Command::Run { scenarios, plant }) => {
             let files = collect_files(scenarios)?;
             if files.is_empty() {
@@ -346,7 +355,7 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
             }
             let parsed = files
                 .iter()
-                .map(|f| Scenario::from_file(f))
+                .map(|f| Scenario::from_file_in(f, &arms))
                 .collect::<Result<Vec<_>>>()?;
             on_plants(parsed, plant.map(PlantChoice::kinds))?
         }
@@ -448,6 +457,7 @@ fn run_compare(
     set: Option<&std::path::Path>,
     plant: PlantChoice,
     duration: Option<f64>,
+    arms: &Arc<ArmCache>,
     common: &Common,
 ) -> Result<ExitCode> {
     let plants = plant.kinds().to_vec();
@@ -457,8 +467,8 @@ fn run_compare(
         _ => (set, files),
     };
     let mut set = match set_path {
-        Some(p) => CompareSet::from_file(p)?,
-        None => CompareSet::embedded()?,
+        Some(p) => CompareSet::from_file_in(p, arms)?,
+        None => CompareSet::embedded_in(arms)?,
     };
     if !files.is_empty() {
         let files = collect_files(files)?;
@@ -470,7 +480,7 @@ fn run_compare(
         set = set.with_scenarios(
             files
                 .iter()
-                .map(|f| Scenario::from_file(f))
+                .map(|f| Scenario::from_file_in(f, arms))
                 .collect::<Result<Vec<_>>>()?,
         )?;
     }
@@ -508,7 +518,7 @@ fn run_compare(
     Ok(ExitCode::SUCCESS)
 }
 
-fn run_sweep(args: &SweepArgs, common: &Common) -> Result<ExitCode> {
+fn run_sweep(args: &SweepArgs, arms: &Arc<ArmCache>, common: &Common) -> Result<ExitCode> {
     use flexarm::sweep::{self, Sweep, SweepOptions};
     let start = std::time::Instant::now();
     let outcome = match (&args.merge, &args.file) {
@@ -516,7 +526,7 @@ fn run_sweep(args: &SweepArgs, common: &Common) -> Result<ExitCode> {
             sweep::merge(dirs, &common.out, !common.no_plots)?
         }
         (None, Some(file)) => {
-            let sw = Sweep::from_file(file)?;
+            let sw = Sweep::from_file_in(file, arms)?;
             let opts = SweepOptions {
                 shard: args
                     .shard

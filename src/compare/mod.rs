@@ -36,8 +36,8 @@ pub use run::{
     RunResult,
 };
 pub use set::{
-    is_set_file, CompareSet, CompareSetSpec, ControllerEntry, ControllerTable, DEFAULT_SET,
-    DEFAULT_SET_SOURCE,
+    is_set_file, CompareSet, CompareSetSpec, ControllerEntry, ControllerTable, UserLaw,
+    DEFAULT_SET, DEFAULT_SET_SOURCE,
 };
 
 /// Runs a whole comparison and writes its report under `<out>/compare/`; returns the report's

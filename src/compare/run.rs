@@ -33,6 +33,8 @@ pub struct PlannedRun {
     pub controller: usize,
     /// The resolved variant that runs.
     pub run: Scenario,
+    /// The user's law that runs in place of the scenario's `[controller]`, if any.
+    pub user: Option<super::UserLaw>,
 }
 
 /// The plan: for each scenario, for each plant, for each controller (the report's order).
@@ -51,9 +53,11 @@ pub fn plan(set: &CompareSet, opts: &CompareOptions) -> Result<Vec<PlannedRun>> 
     for sc in &set.scenarios {
         for &plant in &opts.plants {
             for (ci, c) in set.controllers.iter().enumerate() {
-                let run = sc
+                let mut run = sc
                     .with_plant_and(plant, |s| {
-                        s.controller = c.spec.clone();
+                        if let Some(spec) = &c.spec {
+                            s.controller = spec.clone();
+                        }
                         s.name = format!("{}-{}", sc.spec.name, c.label);
                         if let Some(d) = opts.duration {
                             s.timing.duration_s = d;
@@ -68,10 +72,17 @@ pub fn plan(set: &CompareSet, opts: &CompareOptions) -> Result<Vec<PlannedRun>> 
                         }
                         _ => e,
                     })?;
+                if c.user.is_some() {
+                    run.notes.push(format!(
+                        "controller: the user's law '{}' ran in place of this [controller] table",
+                        c.label
+                    ));
+                }
                 out.push(PlannedRun {
                     scenario: sc.spec.name.clone(),
                     plant: run.plant_name(),
                     controller: ci,
+                    user: c.user.clone(),
                     run,
                 });
             }
@@ -148,10 +159,14 @@ pub fn run_all(plan: Vec<PlannedRun>, progress: bool) -> Result<Vec<RunResult>> 
         .into_par_iter()
         .map(|p| {
             let mut last = 0u64;
-            let output = p.run.run(&mut |k| {
+            let mut progress = |k: u64| {
                 bar.inc(k.saturating_sub(last));
                 last = last.max(k);
-            })?;
+            };
+            let output = match &p.user {
+                None => p.run.run(&mut progress)?,
+                Some(law) => p.run.run_with((law.0)(&p.run)?.as_ref(), &mut progress)?,
+            };
             // A run that stopped early did not report its remaining ticks.
             bar.inc(p.run.sim.ticks.saturating_sub(last));
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;

@@ -3,12 +3,14 @@
 //! the same controllers).
 
 use std::path::Path;
+use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
 use crate::embedded;
 use crate::error::{Error, Result};
-use crate::scenario::{ControllerSpec, Scenario};
+use crate::control::Controller;
+use crate::scenario::{ArmCache, ControllerSpec, Scenario};
 
 pub use crate::embedded::{DEFAULT_SET, DEFAULT_SET_SOURCE};
 
@@ -67,7 +69,43 @@ impl ControllerTable {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ControllerEntry {
     pub label: String,
-    pub spec: ControllerSpec,
+    /// A built-in law's `[controller]` table, or `None` for a user's law (`user`).
+    pub spec: Option<ControllerSpec>,
+    /// A user's law ([`CompareSet::with_user_law`]).
+    pub user: Option<UserLaw>,
+}
+
+/// A user's law in a comparison: built for each run from the run's resolved scenario (its
+/// nominal model, stage count, period), so that runs in parallel never share a law's state.
+#[derive(Clone)]
+pub struct UserLaw(pub Arc<dyn Fn(&Scenario) -> Result<Box<dyn Controller>> + Send + Sync>);
+
+impl UserLaw {
+    /// The law `make` builds.
+    pub fn new(
+        make: impl Fn(&Scenario) -> Result<Box<dyn Controller>> + Send + Sync + 'static,
+    ) -> Self {
+        UserLaw(Arc::new(make))
+    }
+
+    /// A digital law ([`crate::control::DigitalController`]) built per run by `make`.
+    pub fn digital<D: crate::control::DigitalController + 'static>(
+        make: impl Fn(&Scenario) -> Result<D> + Send + Sync + 'static,
+    ) -> Self {
+        Self::new(move |sc| Ok(Box::new(crate::control::Digital::new(make(sc)?))))
+    }
+}
+
+impl std::fmt::Debug for UserLaw {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("UserLaw(..)")
+    }
+}
+
+impl PartialEq for UserLaw {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0)
+    }
 }
 
 /// A resolved comparison set.
@@ -111,6 +149,11 @@ fn parse_controllers(
 impl CompareSet {
     /// The embedded default set (`scenarios/compare/compare_paper.toml`).
     pub fn embedded() -> Result<Self> {
+        Self::embedded_in(&Arc::default())
+    }
+
+    /// [`CompareSet::embedded`], its scenarios resolved as the group `arms`.
+    pub fn embedded_in(arms: &Arc<ArmCache>) -> Result<Self> {
         let spec: CompareSetSpec = toml::from_str(DEFAULT_SET)
             .map_err(|e| toml_error(DEFAULT_SET, DEFAULT_SET_SOURCE, e))?;
         let mut scenarios = Vec::new();
@@ -125,9 +168,10 @@ impl CompareSet {
                     ),
                 )
             })?;
-            scenarios.push(crate::scenario::Scenario::from_embedded(
+            scenarios.push(Scenario::from_embedded_in(
                 &name.display().to_string(),
                 text,
+                arms,
             )?);
         }
         let controllers = parse_controllers(spec.controllers, DEFAULT_SET_SOURCE)?;
@@ -139,8 +183,14 @@ impl CompareSet {
         )
     }
 
-    /// A set file from disk; its scenario paths are relative to its folder.
+    /// A set file from disk; its scenario paths are relative to its folder. Its scenarios
+    /// form one group: a URDF that several of them name is parsed once.
     pub fn from_file(path: &Path) -> Result<Self> {
+        Self::from_file_in(path, &Arc::default())
+    }
+
+    /// [`CompareSet::from_file`], its scenarios resolved as the group `arms`.
+    pub fn from_file_in(path: &Path, arms: &Arc<ArmCache>) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let source = path.display().to_string();
         let spec: CompareSetSpec =
@@ -159,7 +209,7 @@ impl CompareSet {
                     ),
                 ));
             }
-            scenarios.push(Scenario::from_file(&f)?);
+            scenarios.push(Scenario::from_file_in(&f, arms)?);
         }
         let controllers = parse_controllers(spec.controllers, &source)?;
         Self::build(source, spec.description, controllers, scenarios)
@@ -167,12 +217,59 @@ impl CompareSet {
 
     /// The same controllers on other scenarios (`flexarm compare FILES…`).
     pub fn with_scenarios(self, scenarios: Vec<Scenario>) -> Result<Self> {
-        let specs = self
-            .controllers
+        let (specs, users): (Vec<_>, Vec<_>) =
+            self.controllers.into_iter().partition(|c| c.spec.is_some());
+        let specs = specs
             .into_iter()
-            .map(|c| (Some(c.label), c.spec))
+            .map(|c| (Some(c.label), c.spec.expect("partitioned")))
             .collect();
-        Self::build(self.source, self.description, specs, scenarios)
+        let mut set = Self::build(self.source, self.description, specs, scenarios)?;
+        set.controllers.extend(users);
+        Ok(set)
+    }
+
+    /// A set of the built-in laws `specs` (labelled by their names unless given) on
+    /// `scenarios`, named `source` in messages; user laws join with
+    /// [`CompareSet::with_user_law`].
+    pub fn new(
+        source: &str,
+        specs: Vec<(Option<String>, ControllerSpec)>,
+        scenarios: Vec<Scenario>,
+    ) -> Result<Self> {
+        Self::build(source.to_string(), String::new(), specs, scenarios)
+    }
+
+    /// The set with the user's law `law` added under `label` (built once on the first
+    /// scenario to check it: stage count, coupling). Its runs carry the label in the report
+    /// beside the built-in laws.
+    pub fn with_user_law(mut self, label: &str, law: UserLaw) -> Result<Self> {
+        if label.is_empty() || label.contains(['/', '\\']) || label.starts_with('.') {
+            return Err(Error::Usage(format!(
+                "controller label '{label}': must be a non-empty name without '/' (it names the runs' folders)"
+            )));
+        }
+        if self.controllers.iter().any(|c| c.label == label) {
+            return Err(Error::Usage(format!(
+                "controller label '{label}' is taken in {}; give another",
+                self.source
+            )));
+        }
+        let sc = &self.scenarios[0];
+        let c = (law.0)(sc)?;
+        if c.n_stages() != sc.n_stages() {
+            return Err(Error::Usage(format!(
+                "controller '{label}' is built for {} stage(s), scenario '{}' has {}",
+                c.n_stages(),
+                sc.spec.name,
+                sc.n_stages()
+            )));
+        }
+        self.controllers.push(ControllerEntry {
+            label: label.to_string(),
+            spec: None,
+            user: Some(law),
+        });
+        Ok(self)
     }
 
     fn build(
@@ -223,7 +320,11 @@ impl CompareSet {
                 label = format!("{base}-{k}");
                 k += 1;
             }
-            controllers.push(ControllerEntry { label, spec: c });
+            controllers.push(ControllerEntry {
+                label,
+                spec: Some(c),
+                user: None,
+            });
         }
         Ok(CompareSet {
             source,

@@ -256,8 +256,8 @@ impl BarrierIsmc {
 }
 
 impl Controller for BarrierIsmc {
-    fn name(&self) -> &'static str {
-        "barrier_ismc"
+    fn name(&self) -> String {
+        "barrier_ismc".into()
     }
 
     fn describe(&self) -> Description {

@@ -48,18 +48,12 @@ pub enum Switching {
 /// Gains of the classical ISMC (module doc for the defaults' source).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-// The surface gains are repeated flat (not a `#[serde(flatten)]` SurfaceGains) because serde
-// cannot combine `flatten` with `deny_unknown_fields`; `surfaces()` collects them.
 pub struct ClassicalIsmcGains {
     /// Surface and SMD gains: paper Table 2 (c1 s⁻², c2 s⁻¹, c3 s⁻², c4 s⁻¹, ko rad/s, γo
     /// rad⁻¹, τo s).
-    pub c1: f64,
-    pub c2: f64,
-    pub c3: f64,
-    pub c4: f64,
-    pub ko: f64,
-    pub gamma_o: f64,
-    pub tau_o: f64,
+    /// The TOML keeps them in the same table as the law's own gains (`[controller.gains]`).
+    #[serde(flatten)]
+    pub surface: SurfaceGains,
     /// k1: link-loop switching gain, rad/s². Default 1.911.
     pub k1: f64,
     /// k2: motor-loop switching gain, rad/s² (k2/F2n volts). Default 4.613.
@@ -72,15 +66,8 @@ pub struct ClassicalIsmcGains {
 
 impl Default for ClassicalIsmcGains {
     fn default() -> Self {
-        let s = SurfaceGains::default();
         ClassicalIsmcGains {
-            c1: s.c1,
-            c2: s.c2,
-            c3: s.c3,
-            c4: s.c4,
-            ko: s.ko,
-            gamma_o: s.gamma_o,
-            tau_o: s.tau_o,
+            surface: SurfaceGains::default(),
             k1: 1.911,
             k2: 4.613,
             phi1: 0.01,
@@ -90,21 +77,9 @@ impl Default for ClassicalIsmcGains {
 }
 
 impl ClassicalIsmcGains {
-    pub fn surfaces(&self) -> SurfaceGains {
-        SurfaceGains {
-            c1: self.c1,
-            c2: self.c2,
-            c3: self.c3,
-            c4: self.c4,
-            ko: self.ko,
-            gamma_o: self.gamma_o,
-            tau_o: self.tau_o,
-        }
-    }
-
     /// The first gain that is not a finite number > 0, as (name, value).
     pub fn first_invalid(&self) -> Option<(&'static str, f64)> {
-        self.surfaces().first_invalid_with(&[
+        self.surface.first_invalid_with(&[
             ("k1", self.k1),
             ("k2", self.k2),
             ("phi1", self.phi1),
@@ -129,7 +104,7 @@ impl ClassicalIsmc {
             gains,
             switching,
             nominal,
-            surfaces: gains.surfaces(),
+            surfaces: gains.surface,
         }
     }
 
@@ -143,11 +118,12 @@ impl ClassicalIsmc {
 }
 
 impl Controller for ClassicalIsmc {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> String {
         match self.switching {
             Switching::Sign => "ismc_sign",
             Switching::BoundaryLayer => "ismc_boundary_layer",
         }
+        .into()
     }
 
     fn describe(&self) -> Description {

@@ -58,8 +58,8 @@ impl DecentralizedIsmc {
 }
 
 impl Controller for DecentralizedIsmc {
-    fn name(&self) -> &'static str {
-        "decentralized_ismc"
+    fn name(&self) -> String {
+        "decentralized_ismc".into()
     }
 
     fn describe(&self) -> Description {

@@ -124,8 +124,8 @@ impl DecoupledLqr {
 }
 
 impl Controller for DecoupledLqr {
-    fn name(&self) -> &'static str {
-        "decoupled_lqr"
+    fn name(&self) -> String {
+        "decoupled_lqr".into()
     }
 
     fn describe(&self) -> Description {

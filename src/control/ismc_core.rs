@@ -27,13 +27,22 @@ use crate::model::State;
 use crate::reference::RefSample;
 
 /// The surfaces' and the SMD's gains; defaults are the paper's Table 2 (as for the barrier
-/// ISMC: the baselines keep them so that only the switching law differs).
+/// ISMC: the baselines keep them so that only the switching law differs). A law's gains
+/// flatten it into their own table, which refuses unknown keys (serde supports that
+/// combination only when the flattened struct does not refuse them itself, hence no
+/// `deny_unknown_fields` here; `tests/baselines.rs` pins the refusal).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct SurfaceGains {
+    /// c1 (s⁻²), c2 (s⁻¹): nominal link-loop feedback uo = ẍd − c1 e1 − c2 e2 and the
+    /// integral ż1 = c1 e1 + c2 e2 (paper Eqs. 21, 25).
     pub c1: f64,
     pub c2: f64,
+    /// c3 (s⁻²), c4 (s⁻¹): the same on the motor loop's (e3, e4) (paper Eqs. 34, 37).
     pub c3: f64,
     pub c4: f64,
+    /// ko (rad/s), γo (rad⁻¹), τo (s): the SMD's gain, slope and low-pass time constant
+    /// (paper Eq. 46).
     pub ko: f64,
     pub gamma_o: f64,
     pub tau_o: f64,

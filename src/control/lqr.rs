@@ -209,8 +209,8 @@ impl Lqr {
 }
 
 impl Controller for Lqr {
-    fn name(&self) -> &'static str {
-        "lqr"
+    fn name(&self) -> String {
+        "lqr".into()
     }
 
     fn describe(&self) -> Description {

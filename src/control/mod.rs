@@ -19,12 +19,15 @@
 //! - [`MotorPd`]: motor PD with gravity compensation;
 //! - [`DecoupledLqr`]: one LQR per joint with Quanser's weights.
 //!
-//! Each is tuned once by the rule written in its module doc, never per scenario.
+//! Each is tuned once by the rule written in its module doc, never per scenario. A user's law
+//! implements [`Controller`] (a pure law whose states the simulator integrates, for either
+//! coupling) or [`DigitalController`] (a stateful `reset` / `step`, for the sampled coupling).
 
 pub mod barrier_ismc;
 pub mod classical_ismc;
 pub mod decentralized_ismc;
 pub mod decoupled_lqr;
+pub mod digital;
 pub mod ismc_core;
 pub mod linear;
 pub mod lqr;
@@ -39,6 +42,7 @@ pub use barrier_ismc::{BarrierIsmc, BarrierIsmcGains, SmdStart};
 pub use classical_ismc::{ClassicalIsmc, ClassicalIsmcGains, Switching};
 pub use decentralized_ismc::DecentralizedIsmc;
 pub use decoupled_lqr::{DecoupledLqr, QuanserWeights};
+pub use digital::{Digital, DigitalController};
 pub use ismc_core::SurfaceGains;
 pub use linear::Feedforward;
 pub use lqr::{Lqr, LqrWeights};
@@ -149,13 +153,24 @@ pub struct Description {
 /// measured stage-major state x = [y1, ẏ1, θ1, θ̇1, y2, …] (rad, rad/s) and one reference sample
 /// per stage, and returns the input per stage and the rates of its internal states z.
 pub trait Controller: Send + Sync {
-    /// Short name used in reports.
-    fn name(&self) -> &'static str;
+    /// Short name used in reports (`lqr`, `barrier_ismc`, or a user's own).
+    fn name(&self) -> String;
     /// The law and its tuning, for reports.
     fn describe(&self) -> Description;
     /// The number of stages N the law is built for. Default 1.
     fn n_stages(&self) -> usize {
         1
+    }
+    /// Whether the law keeps its own state between samples and must be evaluated exactly once
+    /// per sample ([`Digital`]): it runs in the sampled coupling only. Default false.
+    fn sampled_only(&self) -> bool {
+        false
+    }
+    /// The first failure the law reported during the run that just ended, as (t, message),
+    /// taken (a second call returns `None`): a digital law's `reset` or `step` error. The run
+    /// stops at it, and its message becomes the run's `stop_reason`. Default: none.
+    fn failure(&self) -> Option<(f64, String)> {
+        None
     }
     /// The number of internal states. Default 0 (a static law).
     fn n_states(&self) -> usize {

@@ -117,8 +117,8 @@ impl MotorPd {
 }
 
 impl Controller for MotorPd {
-    fn name(&self) -> &'static str {
-        "motor_pd"
+    fn name(&self) -> String {
+        "motor_pd".into()
     }
 
     fn describe(&self) -> Description {

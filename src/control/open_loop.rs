@@ -147,8 +147,8 @@ pub struct OpenLoop {
 }
 
 impl Controller for OpenLoop {
-    fn name(&self) -> &'static str {
-        "open_loop"
+    fn name(&self) -> String {
+        "open_loop".into()
     }
 
     fn describe(&self) -> Description {

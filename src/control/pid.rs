@@ -114,8 +114,8 @@ impl Pid {
 }
 
 impl Controller for Pid {
-    fn name(&self) -> &'static str {
-        "pid"
+    fn name(&self) -> String {
+        "pid".into()
     }
 
     fn describe(&self) -> Description {

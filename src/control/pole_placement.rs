@@ -187,8 +187,8 @@ impl PolePlacement {
 }
 
 impl Controller for PolePlacement {
-    fn name(&self) -> &'static str {
-        "pole_placement"
+    fn name(&self) -> String {
+        "pole_placement".into()
     }
 
     fn describe(&self) -> Description {

@@ -39,17 +39,11 @@ use crate::reference::RefSample;
 /// Gains of the super-twisting ISMC (module doc for the defaults' source).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-// The surface gains are repeated flat (not a `#[serde(flatten)]` SurfaceGains) because serde
-// cannot combine `flatten` with `deny_unknown_fields`; `surfaces()` collects them.
 pub struct SuperTwistingGains {
     /// Surface and SMD gains: paper Table 2.
-    pub c1: f64,
-    pub c2: f64,
-    pub c3: f64,
-    pub c4: f64,
-    pub ko: f64,
-    pub gamma_o: f64,
-    pub tau_o: f64,
+    /// The TOML keeps them in the same table as the law's own gains (`[controller.gains]`).
+    #[serde(flatten)]
+    pub surface: SurfaceGains,
     /// Link loop: a1 (rad^½ s^−3/2), b1 (rad/s³). Defaults 4.356, 9.275.
     pub a1: f64,
     pub b1: f64,
@@ -60,15 +54,8 @@ pub struct SuperTwistingGains {
 
 impl Default for SuperTwistingGains {
     fn default() -> Self {
-        let s = SurfaceGains::default();
         SuperTwistingGains {
-            c1: s.c1,
-            c2: s.c2,
-            c3: s.c3,
-            c4: s.c4,
-            ko: s.ko,
-            gamma_o: s.gamma_o,
-            tau_o: s.tau_o,
+            surface: SurfaceGains::default(),
             a1: 4.356,
             b1: 9.275,
             a2: 43.56,
@@ -78,21 +65,9 @@ impl Default for SuperTwistingGains {
 }
 
 impl SuperTwistingGains {
-    pub fn surfaces(&self) -> SurfaceGains {
-        SurfaceGains {
-            c1: self.c1,
-            c2: self.c2,
-            c3: self.c3,
-            c4: self.c4,
-            ko: self.ko,
-            gamma_o: self.gamma_o,
-            tau_o: self.tau_o,
-        }
-    }
-
     /// The first gain that is not a finite number > 0, as (name, value).
     pub fn first_invalid(&self) -> Option<(&'static str, f64)> {
-        self.surfaces().first_invalid_with(&[
+        self.surface.first_invalid_with(&[
             ("a1", self.a1),
             ("b1", self.b1),
             ("a2", self.a2),
@@ -118,14 +93,14 @@ impl SuperTwisting {
         SuperTwisting {
             gains,
             nominal,
-            surfaces: gains.surfaces(),
+            surfaces: gains.surface,
         }
     }
 }
 
 impl Controller for SuperTwisting {
-    fn name(&self) -> &'static str {
-        "super_twisting"
+    fn name(&self) -> String {
+        "super_twisting".into()
     }
 
     fn describe(&self) -> Description {

@@ -156,8 +156,8 @@ pub(crate) fn describe_gains(g: &BarrierIsmcGains) -> String {
 }
 
 impl Controller for VectorIsmc {
-    fn name(&self) -> &'static str {
-        "vector_ismc"
+    fn name(&self) -> String {
+        "vector_ismc".into()
     }
 
     fn describe(&self) -> Description {

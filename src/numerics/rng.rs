@@ -47,108 +47,23 @@ impl SplitMix64 {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
-    /// Standard normal by Box–Muller (Box & Muller, Ann. Math. Statist. 29, 1958):
-    /// z = √(−2 ln u1) cos(2π u2), u1 ∈ (0, 1], u2 ∈ [0, 1). One z per two uniforms (the sine
-    /// partner is dropped, so each draw costs the same and streams stay aligned).
-    pub fn normal(&mut self) -> f64 {
+    /// Two independent standard normals by Box–Muller (G. E. P. Box and M. E. Muller, "A note
+    /// on the generation of random normal deviates", Ann. Math. Statist. 29(2), 1958):
+    /// r = √(−2 ln u1), [r cos 2πu2, r sin 2πu2], from two uniforms u1 = 1 − u ∈ (0, 1] and
+    /// u2 ∈ [0, 1). The sensors' noise uses both.
+    pub fn normal_pair(&mut self) -> [f64; 2] {
         let u1 = 1.0 - self.uniform();
         let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        let r = (-2.0 * u1.ln()).sqrt();
+        let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
+        [r * c, r * s]
     }
 
-    /// Two independent standard normals by the ziggurat method (Marsaglia & Tsang, "The
-    /// ziggurat method for generating random variables", J. Statistical Software 5(8), 2000;
-    /// 128 layers, their `RNOR`): each from one 32-bit half of one 64-bit output, accepted
-    /// inside its layer's rectangle (nearly every draw: one multiply and one compare) and
-    /// otherwise resolved by the wedge or tail test on further draws of the stream. The fast
-    /// path leaves the values on a grid of r/2³¹ ≈ 1.6e-9 (r = 3.44): far below any noise σ.
-    /// Inlined: it is the sensor noise's per-tick draw, and a call costs a fifth of it.
-    #[inline]
-    pub fn normal_pair(&mut self) -> [f64; 2] {
-        let z = ziggurat();
-        let bits = self.next_u64();
-        let mut out = [0.0; 2];
-        for (k, o) in out.iter_mut().enumerate() {
-            let hz = (bits >> (32 * k)) as u32 as i32;
-            let iz = (hz & 127) as usize;
-            *o = if hz.unsigned_abs() < z.k[iz] {
-                hz as f64 * z.w[iz]
-            } else {
-                self.ziggurat_fix(z, hz, iz)
-            };
-        }
-        out
+    /// One standard normal: the first of [`normal_pair`](Self::normal_pair) (the sine partner
+    /// is dropped, so every draw takes two uniforms and a sweep's streams stay aligned).
+    pub fn normal(&mut self) -> f64 {
+        self.normal_pair()[0]
     }
-
-    /// The ziggurat's slow path (Marsaglia & Tsang's `nfix`): the base layer's tail beyond r,
-    /// or the wedge between a layer's rectangle and the density.
-    #[cold]
-    fn ziggurat_fix(&mut self, z: &Ziggurat, mut hz: i32, mut iz: usize) -> f64 {
-        loop {
-            let x = hz as f64 * z.w[iz];
-            if iz == 0 {
-                // The tail x > r (Marsaglia 1964): x = −ln(u1)/r until −2 ln(u2) ≥ x².
-                loop {
-                    let x = -(1.0 - self.uniform()).ln() / ZIG_R;
-                    let y = -(1.0 - self.uniform()).ln();
-                    if y + y >= x * x {
-                        return if hz > 0 { ZIG_R + x } else { -ZIG_R - x };
-                    }
-                }
-            }
-            if z.f[iz] + self.uniform() * (z.f[iz - 1] - z.f[iz]) < (-0.5 * x * x).exp() {
-                return x;
-            }
-            hz = self.next_u64() as u32 as i32;
-            iz = (hz & 127) as usize;
-            if hz.unsigned_abs() < z.k[iz] {
-                return hz as f64 * z.w[iz];
-            }
-        }
-    }
-}
-
-/// r: where the ziggurat's base layer (with the tail) meets the others, and v: every layer's
-/// area (Marsaglia & Tsang 2000, 128 layers).
-const ZIG_R: f64 = 3.442_619_855_899;
-const ZIG_V: f64 = 9.912_563_035_262_17e-3;
-
-/// The ziggurat's tables (Marsaglia & Tsang's `zigset`): k, the acceptance bounds of the
-/// layers' rectangles on |hz| (32-bit); w, the scale from hz to x; f, the density e^{−x²/2} at
-/// the layers' edges.
-struct Ziggurat {
-    k: [u32; 128],
-    w: [f64; 128],
-    f: [f64; 128],
-}
-
-/// The tables, computed once.
-fn ziggurat() -> &'static Ziggurat {
-    static Z: std::sync::OnceLock<Ziggurat> = std::sync::OnceLock::new();
-    Z.get_or_init(|| {
-        let m1 = 2147483648.0; // 2³¹
-        let (mut dn, mut tn) = (ZIG_R, ZIG_R);
-        let q = ZIG_V / (-0.5 * dn * dn).exp();
-        let mut z = Ziggurat {
-            k: [0; 128],
-            w: [0.0; 128],
-            f: [0.0; 128],
-        };
-        z.k[0] = ((dn / q) * m1) as u32;
-        z.k[1] = 0;
-        z.w[0] = q / m1;
-        z.w[127] = dn / m1;
-        z.f[0] = 1.0;
-        z.f[127] = (-0.5 * dn * dn).exp();
-        for i in (1..=126).rev() {
-            dn = (-2.0 * (ZIG_V / dn + (-0.5 * dn * dn).exp()).ln()).sqrt();
-            z.k[i + 1] = ((dn / tn) * m1) as u32;
-            tn = dn;
-            z.f[i] = (-0.5 * dn * dn).exp();
-            z.w[i] = dn / m1;
-        }
-        z
-    })
 }
 
 #[cfg(test)]
@@ -173,12 +88,12 @@ mod tests {
         }
     }
 
-    /// The ziggurat's normals have the standard normal's CDF: over 4e5 draws the empirical
-    /// CDF at −3, −2, −1, −0.5, 0, 0.5, 1, 2, 3 is within 4.5 standard errors
-    /// (√(p(1−p)/n) ≤ 7.9e-4) of Φ (the table values below), and the tails beyond ±3.44 (the
-    /// slow path) are drawn: their rate 5.8e-4 within 30 %.
+    /// The normals have the standard normal's CDF: over 4e5 draws (2e5 pairs, both members)
+    /// the empirical CDF at −3, −2, −1, −0.5, 0, 0.5, 1, 2, 3 is within 4.5 standard errors
+    /// (√(p(1−p)/n) ≤ 7.9e-4) of Φ (the table values below, Abramowitz & Stegun table 26.1),
+    /// and `normal` is the pair's first member.
     #[test]
-    fn ziggurat_normals_have_the_normal_cdf() {
+    fn normals_have_the_normal_cdf() {
         let phi = [
             (-3.0, 0.001_349_898),
             (-2.0, 0.022_750_132),
@@ -192,13 +107,13 @@ mod tests {
         ];
         let n = 200_000u64;
         let mut below = [0u64; 9];
-        let mut tail = 0u64;
         for k in 0..n {
-            for v in SplitMix64::stream(11, k, 0).normal_pair() {
+            let pair = SplitMix64::stream(11, k, 0).normal_pair();
+            assert_eq!(SplitMix64::stream(11, k, 0).normal(), pair[0]);
+            for v in pair {
                 for (c, (x, _)) in below.iter_mut().zip(&phi) {
                     *c += (v < *x) as u64;
                 }
-                tail += (v.abs() > ZIG_R) as u64;
             }
         }
         let m = (2 * n) as f64;
@@ -207,7 +122,5 @@ mod tests {
             let se = (p * (1.0 - p) / m).sqrt();
             assert!((got - p).abs() < 4.5 * se, "CDF at {x}: {got} vs {p}");
         }
-        let rate = tail as f64 / m;
-        assert!((rate / 5.76e-4 - 1.0).abs() < 0.3, "tail rate {rate}");
     }
 }

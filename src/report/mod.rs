@@ -84,6 +84,31 @@ pub fn trajectory_csv(t: &Trajectory, with_surfaces: bool) -> String {
     out
 }
 
+/// The columns of [`trajectory_csv`] as (name, values), in its order; the sliding variables
+/// only `with_surfaces` (a law without them leaves those columns empty in the file).
+pub fn trajectory_columns(t: &Trajectory, with_surfaces: bool) -> Vec<(String, Vec<f64>)> {
+    let mut names = crate::signals::columns(t).into_iter();
+    let mut cols = Vec::new();
+    let mut push = |values: &[f64], keep: bool| {
+        let name = names.next().expect("one name per column");
+        if keep {
+            cols.push((name, values.to_vec()));
+        }
+    };
+    push(&t.t, true);
+    for st in &t.stages {
+        for sig in &crate::signals::STAGE_SIGNALS {
+            push((sig.get)(st), with_surfaces || !sig.surfaces);
+        }
+    }
+    if let Some(tip) = &t.tip {
+        for c in tip {
+            push(c, true);
+        }
+    }
+    cols
+}
+
 /// Shortest round-trip decimal: plain (`0.61`) for 1e-4 ≤ |v| < 1e15 and 0, scientific
 /// (`4.8e-17`) otherwise, where the plain form would spell out many zeros. Both forms parse back
 /// to the same f64.
@@ -114,7 +139,7 @@ pub fn metrics_entries(
     let mut map: Vec<(String, serde_json::Value)> = Vec::new();
     insert(&mut map, "scenario", scenario.spec.name.clone().into());
     insert(&mut map, "plant", plant.into());
-    insert(&mut map, "controller", out.controller.into());
+    insert(&mut map, "controller", out.controller.clone().into());
     insert(&mut map, "completed", out.stopped.is_none().into());
     insert(
         &mut map,

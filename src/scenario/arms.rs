@@ -1,15 +1,29 @@
 //! Arm descriptions loaded once and shared: a URDF is parsed by the first scenario that names
 //! it, and every later scenario of the same group (the cases of a sweep, the runs of a
 //! comparison, a scenario re-targeted to another plant) shares the immutable description
-//! instead of parsing the file again. A case then pays only for what it changes.
+//! instead of parsing the file again. A case then pays only for what it changes. The cache
+//! also carries the options the group is resolved with ([`ResolveOptions`]: the command
+//! line's `--strict` and `--max-steps`), so no option is process-global.
 
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use super::check::Check;
 use super::spec::BUILTIN_URDF;
-use crate::error::Result;
+use crate::error::{Error, Result};
+use crate::model::urdf::UrdfOptions;
 use crate::model::ArmDescription;
+
+/// How a group of scenarios is resolved. The defaults resolve a file as it is written.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ResolveOptions {
+    /// How each URDF is loaded (`flexarm --strict`: a geometry mismatch is an error instead
+    /// of a warning).
+    pub urdf: UrdfOptions,
+    /// `flexarm --max-steps`: replaces every scenario's `timing.max_steps` (the resolved
+    /// scenario.toml records it). `None`: each file's own.
+    pub max_steps: Option<f64>,
+}
 
 /// The descriptions a group of scenarios has loaded, keyed by the file as `plant.urdf` names
 /// it from the scenario's folder (or the built-in SRV02). Shared between threads; the lock is
@@ -19,6 +33,7 @@ use crate::model::ArmDescription;
 #[derive(Debug, Default)]
 pub struct ArmCache {
     loaded: Mutex<Vec<(PathBuf, Loaded)>>,
+    options: ResolveOptions,
 }
 
 /// One loaded description and the value `plant.urdf` resolves to (made absolute, so that the
@@ -30,6 +45,27 @@ struct Loaded {
 }
 
 impl ArmCache {
+    /// An empty cache whose scenarios are resolved with `options`; `max_steps` must be a
+    /// finite number ≥ 1.
+    pub fn new(options: ResolveOptions) -> Result<Self> {
+        if let Some(n) = options.max_steps {
+            if !(n.is_finite() && n >= 1.0) {
+                return Err(Error::Usage(format!(
+                    "--max-steps {n}: must be a finite number ≥ 1 (integration steps per run)"
+                )));
+            }
+        }
+        Ok(ArmCache {
+            loaded: Mutex::default(),
+            options,
+        })
+    }
+
+    /// The options this group is resolved with.
+    pub fn options(&self) -> ResolveOptions {
+        self.options
+    }
+
     /// The description `urdf` (the `plant.urdf` field: `"builtin"` or a path relative to `dir`)
     /// names, and the value the field resolves to. An embedded scenario run away from the
     /// project finds its arm in the binary (`crate::embedded::URDFS`).
@@ -48,7 +84,7 @@ impl ArmCache {
         if let Some((_, l)) = loaded.iter().find(|(k, _)| *k == key) {
             return Ok((l.arm.clone(), l.urdf.clone()));
         }
-        let l = Self::parse(urdf, &key, &loaded, c)?;
+        let l = Self::parse(urdf, &key, &loaded, &self.options.urdf, c)?;
         loaded.push((key, l.clone()));
         Ok((l.arm, l.urdf))
     }
@@ -56,7 +92,13 @@ impl ArmCache {
     /// Loads the description at `p` (`urdf` as the field gives it), or finds it among
     /// `loaded` under another name of the same file (relative in one spec, absolute in a
     /// resolved one).
-    fn parse(urdf: &str, p: &Path, loaded: &[(PathBuf, Loaded)], c: &Check) -> Result<Loaded> {
+    fn parse(
+        urdf: &str,
+        p: &Path,
+        loaded: &[(PathBuf, Loaded)],
+        opts: &UrdfOptions,
+        c: &Check,
+    ) -> Result<Loaded> {
         let new = |arm: ArmDescription, urdf: String| Loaded {
             arm: Arc::new(arm),
             urdf,
@@ -64,11 +106,10 @@ impl ArmCache {
         if urdf == BUILTIN_URDF {
             return Ok(new(ArmDescription::srv02(), urdf.to_string()));
         }
-        let opts = super::urdf_options();
         if !p.exists() {
             if let Some((name, text)) = crate::embedded::urdf(p) {
                 return Ok(new(
-                    ArmDescription::from_urdf_str_with(text, &name, &opts)?,
+                    ArmDescription::from_urdf_str_with(text, &name, opts)?,
                     urdf.to_string(),
                 ));
             }
@@ -79,7 +120,7 @@ impl ArmCache {
         }
         let Ok(abs) = p.canonicalize() else {
             return Ok(new(
-                ArmDescription::from_file_with(p, &opts)?,
+                ArmDescription::from_file_with(p, opts)?,
                 urdf.to_string(),
             ));
         };
@@ -87,7 +128,7 @@ impl ArmCache {
         if let Some((_, l)) = loaded.iter().find(|(_, l)| l.urdf == abs) {
             return Ok(l.clone());
         }
-        Ok(new(ArmDescription::from_file_with(p, &opts)?, abs))
+        Ok(new(ArmDescription::from_file_with(p, opts)?, abs))
     }
 }
 
@@ -113,5 +154,50 @@ mod tests {
         let apart = Scenario::from_file(&p).unwrap();
         assert!(!Arc::ptr_eq(&sc.arm, &apart.arm));
         assert_eq!(*sc.arm, *apart.arm);
+    }
+
+    /// The scenarios of a comparison set form one group: the six 2DSFL scenarios of
+    /// `compare_nlink.toml` share one parsed description, the three chain-4 ones another.
+    #[test]
+    fn a_compare_set_parses_each_urdf_once() {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenarios/compare/compare_nlink.toml");
+        let set = crate::compare::CompareSet::from_file(&p).unwrap();
+        let mut distinct: Vec<&Arc<crate::model::ArmDescription>> = Vec::new();
+        for sc in &set.scenarios {
+            if !distinct.iter().any(|a| Arc::ptr_eq(a, &sc.arm)) {
+                distinct.push(&sc.arm);
+            }
+        }
+        assert_eq!(set.scenarios.len(), 9);
+        assert_eq!(distinct.len(), 2);
+    }
+
+    /// The group's options reach every scenario resolved in it: `max_steps` replaces the
+    /// file's limit (and a re-resolved scenario keeps it), and a bad value is refused.
+    #[test]
+    fn the_groups_options_reach_its_scenarios() {
+        use super::{ArmCache, ResolveOptions};
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper_sine.toml");
+        let arms = Arc::new(
+            ArmCache::new(ResolveOptions {
+                max_steps: Some(3e8),
+                ..Default::default()
+            })
+            .unwrap(),
+        );
+        let sc = Scenario::from_file_in(&p, &arms).unwrap();
+        assert_eq!(sc.spec.timing.max_steps, 3e8);
+        let again = sc.modified(|s| s.timing.max_steps = 5.0).unwrap();
+        assert_eq!(again.spec.timing.max_steps, 3e8);
+        let plain = Scenario::from_file(&p).unwrap();
+        assert_ne!(plain.spec.timing.max_steps, 3e8);
+        for bad in [0.0, f64::NAN, f64::INFINITY] {
+            let o = ResolveOptions {
+                max_steps: Some(bad),
+                ..Default::default()
+            };
+            assert!(ArmCache::new(o).is_err(), "{bad}");
+        }
     }
 }

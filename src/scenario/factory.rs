@@ -350,15 +350,44 @@ pub(super) fn controller(sc: &Scenario) -> Result<Box<dyn Controller>> {
 
 /// Runs `sc` on its plant (see [`Scenario::run`]).
 pub(super) fn run(sc: &Scenario, progress: &mut dyn FnMut(u64)) -> Result<RunOutput> {
-    let ctrl = sc.controller()?;
+    run_with(sc, sc.controller()?.as_ref(), progress)
+}
+
+/// Runs `sc` on its plant with the law `c` in place of the scenario's `[controller]` (see
+/// [`Scenario::run_with`]). A law that runs in the sampled coupling only
+/// ([`Controller::sampled_only`]) refuses a continuous-coupled scenario.
+pub(super) fn run_with(
+    sc: &Scenario,
+    c: &dyn Controller,
+    progress: &mut dyn FnMut(u64),
+) -> Result<RunOutput> {
+    if c.n_stages() != sc.n_stages() {
+        return Err(Error::Usage(format!(
+            "controller '{}' is built for {} stage(s), the arm of {} has {}",
+            c.name(),
+            c.n_stages(),
+            sc.source,
+            sc.n_stages()
+        )));
+    }
+    if c.sampled_only() && sc.sim.coupling != Coupling::Sampled {
+        return Err(Error::scenario(
+            &sc.source,
+            "timing.coupling",
+            format!(
+                "controller '{}' is a digital law (stepped once per sample), which needs the sampled coupling; set timing.coupling = \"sampled\" (it then runs at timing.period_s = {} s)",
+                c.name(),
+                sc.spec.timing.period_s
+            ),
+        ));
+    }
     let mut tip = sc.tip_kinematics();
     let inputs = Inputs {
         references: &sc.references,
         task: tip.as_mut().map(|t| t as &mut dyn TaskSpace),
         tip_error: sc.has_reference,
     };
-    let c = ctrl.as_ref();
-    Ok(match (sc.spec.plant.kind, sc.sim.coupling) {
+    let mut out = match (sc.spec.plant.kind, sc.sim.coupling) {
         (PlantKind::Analytic, coupling) => match AnalyticModel::for_arm(&sc.true_arm) {
             AnalyticModel::FourState => {
                 let mut p = sc.analytic_plant();
@@ -406,5 +435,12 @@ pub(super) fn run(sc: &Scenario, progress: &mut dyn FnMut(u64)) -> Result<RunOut
                 "continuous coupling needs plant.kind = \"analytic\"; use \"sampled\"",
             ))
         }
-    })
+    };
+    if let Some((t, msg)) = c.failure() {
+        out.stopped = Some(Error::Failed(format!(
+            "controller '{}' failed at t = {t} s: {msg}",
+            c.name()
+        )));
+    }
+    Ok(out)
 }

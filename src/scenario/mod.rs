@@ -14,13 +14,15 @@ mod arms;
 mod check;
 pub mod factory;
 pub mod files;
+pub mod paths;
 pub mod physics;
 mod resolve;
 pub mod spec;
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
-pub use arms::ArmCache;
+pub use arms::{ArmCache, ResolveOptions};
 pub use files::{collect_files, toml_error, DEFAULT_SCENARIOS};
 
 use crate::text::file_stem;
@@ -31,41 +33,8 @@ use crate::model::{ArmDescription, Disturbance};
 use crate::reference::Reference;
 use crate::sim::{RunOutput, SimConfig};
 
-/// The command line's `--max-steps`: when set, every scenario resolved afterwards takes it as
-/// its `timing.max_steps` (recorded in its resolved scenario.toml).
-static MAX_STEPS_OVERRIDE: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
-
-/// Sets, for the rest of the process, the `timing.max_steps` of every scenario resolved from
-/// now on (`flexarm --max-steps`). `n` must be a finite number ≥ 1; a second call is refused.
-pub fn override_max_steps(n: f64) -> Result<()> {
-    if !(n.is_finite() && n >= 1.0) {
-        return Err(Error::Usage(format!(
-            "--max-steps {n}: must be a finite number ≥ 1 (integration steps per run)"
-        )));
-    }
-    MAX_STEPS_OVERRIDE
-        .set(n)
-        .map_err(|_| Error::Usage("--max-steps: given twice".into()))
-}
-
-/// The command line's `--strict`: the options every scenario resolved afterwards loads its
-/// `plant.urdf` with (default: a geometry mismatch warns).
-static URDF_OPTIONS: std::sync::OnceLock<crate::model::urdf::UrdfOptions> =
-    std::sync::OnceLock::new();
-
-/// Sets, for the rest of the process, the [`UrdfOptions`](crate::model::urdf::UrdfOptions)
-/// every scenario resolved from now on loads its URDF with (`flexarm --strict`). A second call
-/// is ignored.
-pub fn set_urdf_options(opts: crate::model::urdf::UrdfOptions) {
-    let _ = URDF_OPTIONS.set(opts);
-}
-
-/// The options set by [`set_urdf_options`], or the defaults.
-fn urdf_options() -> crate::model::urdf::UrdfOptions {
-    URDF_OPTIONS.get().copied().unwrap_or_default()
-}
-
 /// A scenario ready to run: its spec (every default filled) and the objects built from it.
+#[derive(Clone)]
 pub struct Scenario {
     pub spec: ScenarioSpec,
     /// Where it came from (path or embedded name), for messages.
@@ -80,10 +49,10 @@ pub struct Scenario {
     pub notes: Vec<String>,
     /// The arm as its URDF describes it (the controllers' nominal model), shared with every
     /// scenario of the group that names the same file.
-    pub arm: std::sync::Arc<ArmDescription>,
+    pub arm: Arc<ArmDescription>,
     /// The descriptions this scenario's group has loaded ([`Scenario::modified`] and
     /// [`Scenario::with_plant`] reuse them).
-    arms: std::sync::Arc<ArmCache>,
+    arms: Arc<ArmCache>,
     /// The simulated arm: `arm` with the scenario's stiffness scale, payload, tilt and flex
     /// range (`physics::true_arm`).
     pub true_arm: ArmDescription,
@@ -103,22 +72,66 @@ pub struct Scenario {
 }
 
 impl Scenario {
-    /// Reads and resolves a scenario file.
+    /// Reads and resolves a scenario file, as it is written (default [`ResolveOptions`]).
     pub fn from_file(path: &Path) -> Result<Self> {
+        Self::from_file_in(path, &Arc::default())
+    }
+
+    /// Reads and resolves a scenario file as one of the group `arms`: with its options, and
+    /// sharing the descriptions the group has loaded.
+    pub fn from_file_in(path: &Path, arms: &Arc<ArmCache>) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        Self::from_str(&text, &path.display().to_string(), &dir, &file_stem(path))
+        Self::from_str_in(&text, &path.display().to_string(), &dir, &file_stem(path), arms)
     }
 
     /// The default scenarios ([`DEFAULT_SCENARIOS`]), from the copies embedded in the binary.
     pub fn embedded() -> Vec<Scenario> {
+        Self::embedded_in(&Arc::default()).expect("embedded scenarios are valid (tested)")
+    }
+
+    /// [`Scenario::embedded`] as scenarios of the group `arms` (whose options may refuse them,
+    /// e.g. a `--max-steps` too small).
+    pub fn embedded_in(arms: &Arc<ArmCache>) -> Result<Vec<Scenario>> {
         DEFAULT_SCENARIOS
             .iter()
             .map(|path| {
                 let text = crate::embedded::text(path).expect("the default scenarios are embedded");
-                Self::from_embedded(path, text).expect("embedded scenarios are valid (tested)")
+                Self::from_embedded_in(path, text, arms)
             })
             .collect()
+    }
+
+    /// The built-in scenarios' names: the embedded files' paths under `scenarios/` without
+    /// `.toml` (`paper_sine`, `lqr_sine`, `hardware/rig_1khz_sine`, `nlink/track_sine_2dsfl`).
+    pub fn builtin_names() -> Vec<String> {
+        crate::embedded::SCENARIOS
+            .iter()
+            .filter_map(|(p, _)| p.strip_prefix("scenarios/")?.strip_suffix(".toml"))
+            .map(str::to_string)
+            .collect()
+    }
+
+    /// The built-in scenario `name` (one of [`Scenario::builtin_names`], or its last part
+    /// alone when no other name ends in it), from the copy embedded in the binary, so that it
+    /// runs from any folder.
+    pub fn builtin(name: &str) -> Result<Self> {
+        let names = Self::builtin_names();
+        let stem = |n: &String| n.rsplit('/').next() == Some(name);
+        let hits: Vec<&String> = match names.iter().find(|n| *n == name) {
+            Some(n) => vec![n],
+            None => names.iter().filter(|n| stem(n)).collect(),
+        };
+        let [n] = hits.as_slice() else {
+            return Err(Error::Usage(format!(
+                "no built-in scenario '{name}'{}; the built-in ones are: {}",
+                if hits.is_empty() { "" } else { " (ambiguous)" },
+                names.join(", ")
+            )));
+        };
+        let path = format!("scenarios/{n}.toml");
+        let text = crate::embedded::text(&path).expect("a listed name is embedded");
+        Self::from_embedded(&path, text)
     }
 
     /// Parses and resolves embedded scenario `text` (`crate::embedded`) as the file `source`
@@ -126,19 +139,35 @@ impl Scenario {
     /// folder of `source` (a `plant.urdf` that is not on disk there falls back to the embedded
     /// URDFs), and its default name is the stem of `source`.
     pub fn from_embedded(source: &str, text: &str) -> Result<Self> {
+        Self::from_embedded_in(source, text, &Arc::default())
+    }
+
+    /// [`Scenario::from_embedded`] as one of the group `arms`.
+    pub fn from_embedded_in(source: &str, text: &str, arms: &Arc<ArmCache>) -> Result<Self> {
         let dir = Path::new(source).parent().unwrap_or(Path::new("scenarios"));
-        Self::from_str(text, source, dir, &file_stem(source))
+        Self::from_str_in(text, source, dir, &file_stem(source), arms)
     }
 
     /// Parses and resolves scenario text. `source` names it in errors, `dir` resolves relative
     /// paths, `stem` is the default name.
     pub fn from_str(text: &str, source: &str, dir: &Path, stem: &str) -> Result<Self> {
+        Self::from_str_in(text, source, dir, stem, &Arc::default())
+    }
+
+    /// [`Scenario::from_str`] as one of the group `arms`.
+    pub fn from_str_in(
+        text: &str,
+        source: &str,
+        dir: &Path,
+        stem: &str,
+        arms: &Arc<ArmCache>,
+    ) -> Result<Self> {
         let mut spec: ScenarioSpec =
             toml::from_str(text).map_err(|e| toml_error(text, source, &e))?;
         if spec.name.is_empty() {
             spec.name = stem.to_string();
         }
-        Self::resolve(spec, source, dir)
+        Self::resolve_sharing(spec, source, dir, arms.clone())
     }
 
     /// The same scenario re-resolved with `edit` applied to its spec (e.g. a shorter horizon or
@@ -147,6 +176,28 @@ impl Scenario {
     pub fn modified(&self, edit: impl FnOnce(&mut ScenarioSpec)) -> Result<Scenario> {
         let mut spec = self.spec.clone();
         edit(&mut spec);
+        self.re_resolved(spec)
+    }
+
+    /// The same scenario with `value` set at the field path `path`, written as in sweep files
+    /// (`timing.period_s`, `plant.initial_state_deg[0]`, `controller.gains.c1`; degrees where
+    /// the field's name ends in `_deg`), checked by the same schema and resolver as a file.
+    pub fn set(&self, path: &str, value: toml::Value) -> Result<Scenario> {
+        use serde::de::IntoDeserializer;
+        use serde::Deserialize;
+        let segs = paths::parse_path(path)
+            .map_err(|e| Error::Usage(format!("field path '{path}': {e}")))?;
+        let mut table = toml::Table::try_from(&self.spec).expect("a resolved spec serialises");
+        paths::set_path(&mut table, &segs, value)
+            .map_err(|e| Error::scenario(&self.source, path, e))?;
+        let spec = ScenarioSpec::deserialize(toml::Value::Table(table).into_deserializer())
+            .map_err(|e| Error::scenario(&self.source, path, e.message().trim().to_string()))?;
+        self.re_resolved(spec)
+    }
+
+    /// `spec` resolved as this scenario's successor: same source, folder, group and file plant;
+    /// this scenario's resolution notes kept.
+    fn re_resolved(&self, spec: ScenarioSpec) -> Result<Scenario> {
         let mut sc = Self::resolve_sharing(spec, &self.source, &self.dir, self.arms.clone())?;
         sc.file_plant = self.file_plant;
         for n in &self.notes {
@@ -251,6 +302,18 @@ impl Scenario {
     /// Runs the scenario; `progress` receives the number of ticks done.
     pub fn run(&self, progress: &mut dyn FnMut(u64)) -> Result<RunOutput> {
         factory::run(self, progress)
+    }
+
+    /// Runs the scenario with the law `controller` in place of its `[controller]` table: the
+    /// same plant, loop, sensors, saturation and metrics. A law built for another stage count,
+    /// or a digital law ([`crate::control::Digital`]) on a continuous-coupled scenario, is
+    /// refused.
+    pub fn run_with(
+        &self,
+        controller: &dyn crate::control::Controller,
+        progress: &mut dyn FnMut(u64),
+    ) -> Result<RunOutput> {
+        factory::run_with(self, controller, progress)
     }
 }
 

@@ -46,7 +46,7 @@ impl Scenario {
         let mut spec = spec;
         let mut notes = Vec::new();
         let c = Check { source };
-        if let Some(&n) = super::MAX_STEPS_OVERRIDE.get() {
+        if let Some(n) = arms.options().max_steps {
             spec.timing.max_steps = n;
         }
         resolve_integrator(&mut spec, &c, &mut notes)?;

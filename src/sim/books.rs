@@ -56,7 +56,7 @@ pub(crate) struct Books<'t, const S: usize> {
     tip_error: bool,
     max_tip_error: f64,
     xref: Vec<f64>,
-    controller: &'static str,
+    controller: String,
     description: crate::control::Description,
 }
 

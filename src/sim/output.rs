@@ -95,7 +95,7 @@ pub struct RunOutput {
     /// otherwise), and how many more episodes were not kept.
     pub contacts: Option<(Vec<crate::plant::ContactEvent>, u64)>,
     /// The controller's name ([`Controller::name`]).
-    pub controller: &'static str,
+    pub controller: String,
     /// The controller's law and tuning ([`Controller::describe`]), for reports.
     pub description: crate::control::Description,
 }
@@ -114,7 +114,7 @@ impl RunOutput {
             first_escape: None,
             solver: None,
             contacts: None,
-            controller: "",
+            controller: String::new(),
             description: Default::default(),
         }
     }

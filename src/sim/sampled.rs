@@ -100,8 +100,10 @@ fn sampled<const S: usize, P: Plant + ?Sized, C: Controller + ?Sized>(
             break;
         }
         // Controller states over [t_k, t_k + T], sample held. The tick's evaluation is the
-        // first stage of the first substep.
-        for i in 0..subs {
+        // first stage of the first substep. A law without states has nothing to integrate and
+        // is evaluated once per tick (a digital law must be).
+        let substeps = if nz > 0 { subs } else { 0 };
+        for i in 0..substeps {
             let ts = t + i as f64 * h;
             match cfg.ctrl_integrator {
                 CtrlIntegrator::Euler => {

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::de::IntoDeserializer;
 use serde::Deserialize;
 
-use super::paths::{merge_table, set_path};
+use crate::scenario::paths::{merge_table, set_path};
 use super::plan::{default_label, ends, number, Axis, AxisKind, Layout};
 use crate::error::{Error, Result};
 use crate::scenario::{toml_error, Scenario, ScenarioSpec, TimingSpec};
@@ -33,6 +33,7 @@ impl Base {
         set: &toml::Table,
         sweep_dir: &Path,
         sweep_source: &str,
+        arms: std::sync::Arc<crate::scenario::ArmCache>,
     ) -> Result<Base> {
         let p = sweep_dir.join(base);
         let (text, source) = match std::fs::read_to_string(&p) {
@@ -60,7 +61,7 @@ impl Base {
             source,
             dir: p.parent().map(Path::to_path_buf).unwrap_or_default(),
             name,
-            arms: Default::default(),
+            arms,
         })
     }
 

@@ -16,7 +16,7 @@
 //! `results.csv`), [`plot`] (heatmap, lines with bands, histograms).
 
 pub mod base;
-pub mod paths;
+pub use crate::scenario::paths;
 pub mod plan;
 pub mod plot;
 pub mod results;
@@ -26,13 +26,14 @@ pub mod spec;
 pub mod summary;
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 pub use plan::{Axis, AxisKind, Layout};
 pub use run::{merge, SweepOptions, SweepOutcome};
 pub use spec::SweepSpec;
 
 use crate::error::{Error, Result};
-use crate::scenario::toml_error;
+use crate::scenario::{toml_error, ArmCache};
 
 /// Default of `--max-total-ticks`: 1e11 controller ticks over all cases (5e4 runs of the
 /// paper's 20 s at 1e-5 s; about 4 hours of the analytic SRV02 loop on 2 cores).
@@ -53,21 +54,40 @@ pub struct Sweep {
 }
 
 impl Sweep {
-    /// Reads, parses and checks a sweep file.
+    /// Reads, parses and checks a sweep file (its cases resolved as written: default
+    /// [`ResolveOptions`](crate::scenario::ResolveOptions)).
     pub fn from_file(path: &Path) -> Result<Sweep> {
+        Self::from_file_in(path, &Arc::default())
+    }
+
+    /// [`Sweep::from_file`], its cases resolved as the group `arms` (its options; every case
+    /// shares the descriptions it loads).
+    pub fn from_file_in(path: &Path, arms: &Arc<ArmCache>) -> Result<Sweep> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        Self::from_str(
+        Self::from_str_in(
             &text,
             &path.display().to_string(),
             &dir,
             &crate::text::file_stem(path),
+            arms,
         )
     }
 
     /// Parses and checks sweep text: `source` names it in errors, `dir` resolves `base`, `stem`
     /// is the default name.
     pub fn from_str(text: &str, source: &str, dir: &Path, stem: &str) -> Result<Sweep> {
+        Self::from_str_in(text, source, dir, stem, &Arc::default())
+    }
+
+    /// [`Sweep::from_str`], its cases resolved as the group `arms`.
+    pub fn from_str_in(
+        text: &str,
+        source: &str,
+        dir: &Path,
+        stem: &str,
+        arms: &Arc<ArmCache>,
+    ) -> Result<Sweep> {
         let mut spec: SweepSpec = toml::from_str(text).map_err(|e| toml_error(text, source, &e))?;
         if spec.name.is_empty() {
             spec.name = stem.to_string();
@@ -90,7 +110,7 @@ impl Sweep {
             ));
         }
         let layout = Layout::new(&spec, source)?;
-        let base = base::Base::load(&spec.base, &spec.set, dir, source)?;
+        let base = base::Base::load(&spec.base, &spec.set, dir, source, arms.clone())?;
         let checked = base::check_scenarios(&base, &layout, source)?;
         let metric_columns = run::metric_columns(&checked)?;
         for m in &spec.plot_metrics {

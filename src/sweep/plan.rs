@@ -2,7 +2,7 @@
 //! the case's scenario (the base TOML with the axis values set at their paths, parsed by the
 //! scenario's own strict parser and resolved), and every check that runs before any case.
 
-use super::paths::{parse_path, Seg};
+use crate::scenario::paths::{parse_path, Seg};
 use super::rng::{self, SplitMix64};
 use super::spec::{AxisSpec, DrawSpec, RangeSpec, Scale, SweepSpec};
 use crate::error::{Error, Result};

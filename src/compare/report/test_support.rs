@@ -35,7 +35,8 @@ pub(super) fn set(specs: &[ControllerSpec], names: &[&str]) -> CompareSet {
                 ControllerSpec::DecoupledLqr(_) => "decoupled_lqr",
             }
             .to_string(),
-            spec: spec.clone(),
+            spec: Some(spec.clone()),
+            user: None,
         })
         .collect();
     CompareSet {
@@ -105,6 +106,7 @@ pub(super) fn run(name: &str, ci: usize, m: Claimed, stopped: bool) -> RunResult
             plant: "analytic",
             controller: ci,
             run: scenario(name),
+            user: None,
         },
         output: RunOutput::from_parts(
             Trajectory::default(),

@@ -69,14 +69,16 @@ impl Verdict<'_> {
 pub(super) fn is_barrier(set: &CompareSet, r: &RunResult) -> bool {
     matches!(
         set.controllers[r.planned.controller].spec,
-        ControllerSpec::BarrierIsmc(_) | ControllerSpec::VectorIsmc(_)
+        Some(ControllerSpec::BarrierIsmc(_) | ControllerSpec::VectorIsmc(_))
     )
 }
 
 fn is_linear(set: &CompareSet, r: &RunResult) -> bool {
     matches!(
         set.controllers[r.planned.controller].spec,
-        ControllerSpec::Lqr(_) | ControllerSpec::PolePlacement(_) | ControllerSpec::DecoupledLqr(_)
+        Some(
+            ControllerSpec::Lqr(_) | ControllerSpec::PolePlacement(_) | ControllerSpec::DecoupledLqr(_)
+        )
     )
 }
 

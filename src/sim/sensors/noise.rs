@@ -10,8 +10,8 @@ pub const NOISE_BLOCK: u64 = 1024;
 
 /// Two independent standard normal numbers (dimensionless; the sensors scale them by σ, rad)
 /// for (seed, tick, channel): pair number tick mod [`NOISE_BLOCK`] of the SplitMix64 stream
-/// keyed by (seed, ⌊tick / NOISE_BLOCK⌋, channel), each pair by the ziggurat method
-/// ([`SplitMix64::normal_pair`], whose doc gives the sources). The same triple always gives
+/// keyed by (seed, ⌊tick / NOISE_BLOCK⌋, channel), each pair by Box–Muller
+/// ([`SplitMix64::normal_pair`], whose doc gives the source). The same triple always gives
 /// the same pair. This function replays the block from its start; a run draws the block's
 /// pairs one after the other ([`NoiseStream`]).
 pub fn normal_pair(seed: u64, tick: u64, channel: u64) -> [f64; 2] {

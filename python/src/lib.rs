@@ -1,0 +1,761 @@
+//! `flexarm._native`: the Python bindings of flexarm (PyO3). The pure-Python package `flexarm`
+//! (`python/flexarm/__init__.py`) re-exports these names with their docstrings; units are SI
+//! (s, rad, rad/s, V) except where a scenario field's name ends in `_deg`.
+//!
+//! Nothing here computes dynamics or control: every call goes to the same crate, loop,
+//! sensors, saturation, metrics and writers as the `flexarm` command line.
+
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+use numpy::{PyArray1, PyArray2, PyReadonlyArray1};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+
+use flexarm::control::DigitalController;
+use flexarm::model::generate::{self, ArmInput, Plane, Preset};
+use flexarm::model::{ArmDescription, Disturbance};
+use flexarm::plant::{AnalyticChainPlant, AnalyticPlant, Plant as PlantTrait, RapierPlant};
+use flexarm::reference::RefSample;
+use flexarm::scenario::{PlantKind, Scenario as RsScenario};
+use flexarm::Experiment;
+
+pyo3::create_exception!(
+    flexarm,
+    FlexarmError,
+    PyValueError,
+    "A flexarm input error: the message names the file or argument, the field and the fix."
+);
+
+fn err(e: flexarm::Error) -> PyErr {
+    FlexarmError::new_err(e.to_string())
+}
+
+fn bad(msg: impl Into<String>) -> PyErr {
+    FlexarmError::new_err(msg.into())
+}
+
+fn plant_kind(name: &str) -> PyResult<PlantKind> {
+    match name {
+        "analytic" => Ok(PlantKind::Analytic),
+        "rapier" => Ok(PlantKind::Rapier),
+        other => Err(bad(format!(
+            "plant '{other}': give \"analytic\" (the paper's model, or the articulated-body chain) or \"rapier\""
+        ))),
+    }
+}
+
+/// A Python value as a TOML value (bool, int, float, str, list or tuple, dict).
+fn to_toml(v: &Bound<'_, PyAny>, what: &str) -> PyResult<toml::Value> {
+    if v.is_instance_of::<PyBool>() {
+        return Ok(toml::Value::Boolean(v.extract()?));
+    }
+    if v.is_instance_of::<PyInt>() {
+        return Ok(toml::Value::Integer(v.extract()?));
+    }
+    if v.is_instance_of::<PyFloat>() {
+        return Ok(toml::Value::Float(v.extract()?));
+    }
+    if v.is_instance_of::<PyString>() {
+        return Ok(toml::Value::String(v.extract()?));
+    }
+    if let Ok(d) = v.cast::<PyDict>() {
+        let mut t = toml::Table::new();
+        for (k, val) in d.iter() {
+            let k: String = k
+                .extract()
+                .map_err(|_| bad(format!("{what}: table keys must be strings")))?;
+            let sub = format!("{what}.{k}");
+            t.insert(k, to_toml(&val, &sub)?);
+        }
+        return Ok(toml::Value::Table(t));
+    }
+    if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
+        let items: Vec<Bound<'_, PyAny>> = v.try_iter()?.collect::<PyResult<_>>()?;
+        return items
+            .iter()
+            .enumerate()
+            .map(|(i, x)| to_toml(x, &format!("{what}[{i}]")))
+            .collect::<PyResult<Vec<_>>>()
+            .map(toml::Value::Array);
+    }
+    // numpy scalars and arrays: a float, else a list.
+    if let Ok(x) = v.extract::<f64>() {
+        return Ok(toml::Value::Float(x));
+    }
+    if let Ok(list) = v.call_method0("tolist") {
+        return to_toml(&list, what);
+    }
+    Err(bad(format!(
+        "{what}: a {} cannot go into a scenario; give a bool, int, float, str, list or dict",
+        v.get_type().name()?
+    )))
+}
+
+/// A JSON value (a metric) as a Python object.
+fn json_to_py(py: Python<'_>, v: &serde_json::Value) -> PyResult<Py<PyAny>> {
+    Ok(match v {
+        serde_json::Value::Null => py.None(),
+        serde_json::Value::Bool(b) => PyBool::new(py, *b).to_owned().into_any().unbind(),
+        serde_json::Value::Number(n) => match n.as_i64() {
+            Some(i) if n.is_i64() => i.into_pyobject(py)?.into_any().unbind(),
+            _ => PyFloat::new(py, n.as_f64().unwrap_or(f64::NAN)).into_any().unbind(),
+        },
+        serde_json::Value::String(s) => PyString::new(py, s).into_any().unbind(),
+        other => PyString::new(py, &other.to_string()).into_any().unbind(),
+    })
+}
+
+/// A scenario: a TOML file or a built-in one, resolved (every default filled, every field
+/// checked). Units: SI, degrees where a field's name ends in `_deg`.
+#[pyclass(module = "flexarm", name = "Scenario")]
+#[derive(Clone)]
+struct Scenario {
+    inner: RsScenario,
+}
+
+#[pymethods]
+impl Scenario {
+    /// Scenario.load(path): reads and resolves a scenario file (TOML). Relative paths inside
+    /// it (plant.urdf) are relative to the file.
+    #[staticmethod]
+    fn load(path: PathBuf) -> PyResult<Self> {
+        RsScenario::from_file(&path)
+            .map(|inner| Scenario { inner })
+            .map_err(err)
+    }
+
+    /// Scenario.builtin(name): a scenario shipped inside the package ("paper_sine",
+    /// "paper_square", "lqr_sine", "hardware/rig_1khz_sine", "nlink/track_sine_2dsfl", …;
+    /// Scenario.builtin_names() lists them).
+    #[staticmethod]
+    fn builtin(name: &str) -> PyResult<Self> {
+        RsScenario::builtin(name)
+            .map(|inner| Scenario { inner })
+            .map_err(err)
+    }
+
+    /// The names Scenario.builtin accepts.
+    #[staticmethod]
+    fn builtin_names() -> Vec<String> {
+        RsScenario::builtin_names()
+    }
+
+    /// scenario.set(path, value): sets a field by its dotted path, as in sweep files
+    /// ("timing.period_s", "plant.initial_state_deg[0]", "controller" = a dict table), checks
+    /// it with the same schema and resolver as a file, and returns the scenario (changed in
+    /// place).
+    fn set<'py>(
+        mut slf: PyRefMut<'py, Self>,
+        path: &str,
+        value: &Bound<'py, PyAny>,
+    ) -> PyResult<PyRefMut<'py, Self>> {
+        let v = to_toml(value, path)?;
+        slf.inner = slf.inner.set(path, v).map_err(err)?;
+        Ok(slf)
+    }
+
+    /// The resolved scenario as TOML (every default written out): what a run saves as its
+    /// scenario.toml.
+    fn to_toml(&self) -> String {
+        self.inner.resolved_toml()
+    }
+
+    /// The scenario's name (it names the output folder).
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.spec.name.clone()
+    }
+
+    /// The number of stages N of its arm.
+    #[getter]
+    fn n_stages(&self) -> usize {
+        self.inner.n_stages()
+    }
+
+    /// The plant it runs on: "analytic" or "rapier".
+    #[getter]
+    fn plant(&self) -> &'static str {
+        self.inner.plant_name()
+    }
+
+    /// The simulated arm (the URDF's, with the scenario's stiffness scale, payload, tilt).
+    #[getter]
+    fn true_arm(&self) -> Arm {
+        Arm {
+            desc: self.inner.true_arm(),
+            urdf: None,
+        }
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Scenario('{}', plant='{}', n_stages={}, period_s={}, duration_s={})",
+            self.inner.spec.name,
+            self.inner.plant_name(),
+            self.inner.n_stages(),
+            self.inner.spec.timing.period_s,
+            self.inner.spec.timing.duration_s
+        )
+    }
+}
+
+/// A Python object with `step(t, x, refs)` (and optionally `reset(t0, x, refs)`) as a
+/// digital law. The first exception it raises is kept for the caller.
+struct PyLaw {
+    obj: Py<PyAny>,
+    name: String,
+    n: usize,
+    raised: Arc<Mutex<Option<PyErr>>>,
+}
+
+impl PyLaw {
+    fn args<'py>(
+        py: Python<'py>,
+        t: f64,
+        x: &[f64],
+        r: &[RefSample],
+    ) -> PyResult<(f64, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>)> {
+        let rows: Vec<Vec<f64>> = r
+            .iter()
+            .map(|s| vec![s.xd, s.xd_dot, s.xd_ddot, s.xd_dddot, s.xd_ddddot])
+            .collect();
+        let refs = PyArray2::from_vec2(py, &rows).map_err(|e| bad(e.to_string()))?;
+        Ok((t, PyArray1::from_slice(py, x), refs))
+    }
+
+    fn keep(&self, e: PyErr) -> String {
+        let msg = Python::attach(|py| {
+            let name = e.get_type(py).name().map(|n| n.to_string()).unwrap_or_default();
+            format!("{name}: {}", e.value(py))
+        });
+        let mut slot = self.raised.lock().unwrap_or_else(|p| p.into_inner());
+        if slot.is_none() {
+            *slot = Some(e);
+        }
+        msg
+    }
+}
+
+impl DigitalController for PyLaw {
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+    fn n_stages(&self) -> usize {
+        self.n
+    }
+    fn reset(&mut self, t0: f64, x: &[f64], r: &[RefSample]) -> Result<(), String> {
+        let res = Python::attach(|py| -> PyResult<()> {
+            let obj = self.obj.bind(py);
+            if obj.hasattr("reset")? {
+                obj.call_method1("reset", Self::args(py, t0, x, r)?)?;
+            }
+            Ok(())
+        });
+        res.map_err(|e| self.keep(e))
+    }
+    fn step(&mut self, t: f64, x: &[f64], r: &[RefSample], u: &mut [f64]) -> Result<(), String> {
+        let n = self.n;
+        let res = Python::attach(|py| -> PyResult<()> {
+            let ret = self.obj.bind(py).call_method1("step", Self::args(py, t, x, r)?)?;
+            if let Ok(v) = ret.extract::<f64>() {
+                if n == 1 && !ret.is_instance_of::<PyString>() {
+                    u[0] = v;
+                    return Ok(());
+                }
+            }
+            let values: Vec<f64> = match ret.extract::<Vec<f64>>() {
+                Ok(v) => v,
+                Err(_) => match ret.extract::<PyReadonlyArray1<f64>>() {
+                    Ok(a) => a.as_slice()?.to_vec(),
+                    Err(_) => {
+                        return Err(bad(format!(
+                            "step() returned a {}: return a float{} (the input, V)",
+                            ret.get_type().name()?,
+                            if n == 1 { "" } else { " or an array of one float per stage" }
+                        )))
+                    }
+                },
+            };
+            if values.len() != n {
+                return Err(bad(format!(
+                    "step() returned {} value(s) for a {n}-stage arm: return one per stage",
+                    values.len()
+                )));
+            }
+            u.copy_from_slice(&values);
+            Ok(())
+        });
+        res.map_err(|e| self.keep(e))
+    }
+}
+
+/// What `controller=` may be: None, a Python law, a built-in kind's name or a table.
+enum Law {
+    Own,
+    Table(toml::Value),
+    Python(Py<PyAny>),
+}
+
+fn law_of(c: Option<&Bound<'_, PyAny>>) -> PyResult<Law> {
+    let Some(c) = c.filter(|c| !c.is_none()) else {
+        return Ok(Law::Own);
+    };
+    if let Ok(kind) = c.extract::<String>() {
+        let mut t = toml::Table::new();
+        t.insert("kind".into(), toml::Value::String(kind));
+        return Ok(Law::Table(toml::Value::Table(t)));
+    }
+    if c.is_instance_of::<PyDict>() {
+        return Ok(Law::Table(to_toml(c, "controller")?));
+    }
+    if c.hasattr("step")? {
+        return Ok(Law::Python(c.clone().unbind()));
+    }
+    Err(bad(format!(
+        "controller: a {} has no step(t, x, refs) method; give an object with one, a built-in law's name (\"lqr\") or a [controller] table as a dict",
+        c.get_type().name()?
+    )))
+}
+
+/// The scenario `sc` on `plant` with the table law applied.
+fn prepared(sc: &RsScenario, plant: Option<&str>, law: &Law) -> PyResult<RsScenario> {
+    let mut s = match plant {
+        Some(p) => sc.with_plant(plant_kind(p)?).map_err(err)?,
+        None => sc.clone(),
+    };
+    if let Law::Table(t) = law {
+        s = s.set("controller", t.clone()).map_err(err)?;
+    }
+    Ok(s)
+}
+
+/// One run's result: its metrics, trajectory and how it ended.
+#[pyclass(module = "flexarm", name = "RunResult")]
+struct RunResult {
+    outcome: flexarm::Outcome,
+}
+
+#[pymethods]
+impl RunResult {
+    /// The metrics.json entries as a dict (key → value; SI or the unit in the key's name).
+    #[getter]
+    fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (k, v) in self.outcome.metrics() {
+            d.set_item(k, json_to_py(py, &v)?)?;
+        }
+        Ok(d)
+    }
+
+    /// The trajectory.csv columns as a dict: column name → numpy array (SI units; the
+    /// sliding variables only for a law that has them).
+    #[getter]
+    fn trajectory<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (k, v) in self.outcome.trajectory() {
+            d.set_item(k, PyArray1::from_vec(py, v))?;
+        }
+        Ok(d)
+    }
+
+    /// Whether the run reached timing.duration_s.
+    #[getter]
+    fn completed(&self) -> bool {
+        self.outcome.completed()
+    }
+
+    /// Why the run stopped early (None when it completed).
+    #[getter]
+    fn stop_reason(&self) -> Option<String> {
+        self.outcome.stop_reason()
+    }
+
+    /// write(folder, plots=False): writes the folder `flexarm run` writes (scenario.toml,
+    /// trajectory.csv, metrics.json, plots), replacing it whole; returns the files' paths.
+    #[pyo3(signature = (folder, plots=false))]
+    fn write(&self, py: Python<'_>, folder: PathBuf, plots: bool) -> PyResult<Vec<String>> {
+        let files = py
+            .detach(|| self.outcome.write(&folder, plots))
+            .map_err(err)?;
+        Ok(files.iter().map(|f| f.display().to_string()).collect())
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "RunResult(scenario='{}', controller='{}', completed={})",
+            self.outcome.scenario.spec.name,
+            self.outcome.output.controller,
+            if self.outcome.completed() { "True" } else { "False" }
+        )
+    }
+}
+
+/// run(scenario, plant=None, controller=None, out=None, plots=False) → RunResult.
+#[pyfunction]
+#[pyo3(signature = (scenario, plant=None, controller=None, out=None, plots=false))]
+fn run(
+    py: Python<'_>,
+    scenario: &Scenario,
+    plant: Option<&str>,
+    controller: Option<&Bound<'_, PyAny>>,
+    out: Option<PathBuf>,
+    plots: bool,
+) -> PyResult<RunResult> {
+    let law = law_of(controller)?;
+    let sc = prepared(&scenario.inner, plant, &law)?;
+    let raised = Arc::new(Mutex::new(None));
+    let mut exp = Experiment::new(sc);
+    if let Law::Python(obj) = law {
+        let name = obj
+            .bind(py)
+            .getattr("name")
+            .and_then(|n| n.extract::<String>())
+            .unwrap_or_else(|_| {
+                obj.bind(py)
+                    .get_type()
+                    .name()
+                    .map(|n| n.to_string())
+                    .unwrap_or_else(|_| "python".into())
+            });
+        exp = exp.with_digital(PyLaw {
+            obj,
+            name,
+            n: scenario.inner.n_stages(),
+            raised: raised.clone(),
+        });
+    }
+    let outcome = py.detach(|| exp.run()).map_err(err)?;
+    if let Some(e) = raised.lock().unwrap_or_else(|p| p.into_inner()).take() {
+        let t = outcome
+            .stop_reason()
+            .unwrap_or_else(|| "the run".to_string());
+        let wrapped = FlexarmError::new_err(format!("the controller raised; {t}"));
+        wrapped.set_cause(py, Some(e));
+        return Err(wrapped);
+    }
+    if let Some(dir) = out {
+        py.detach(|| outcome.write(&dir, plots)).map_err(err)?;
+    }
+    Ok(RunResult { outcome })
+}
+
+/// An arm description: a URDF with flexarm's extension (stages, motors, springs).
+#[pyclass(module = "flexarm", name = "Arm")]
+#[derive(Clone)]
+struct Arm {
+    desc: ArmDescription,
+    /// The URDF text it came from (None for a scenario's true arm).
+    urdf: Option<String>,
+}
+
+#[pymethods]
+impl Arm {
+    /// Arm.from_urdf(path): loads a URDF file.
+    #[staticmethod]
+    fn from_urdf(path: PathBuf) -> PyResult<Self> {
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| bad(format!("{}: {e}", path.display())))?;
+        let desc = ArmDescription::from_file(&path).map_err(err)?;
+        Ok(Arm {
+            desc,
+            urdf: Some(text),
+        })
+    }
+
+    /// Arm.preset(name, stages=None, plane=None): "srv02" (the paper's SRV02, N = 1),
+    /// "quanser_2dsfl" (Quanser's 2-DOF serial flexible link, N = 2) or "chain" (`stages`
+    /// SRV02 stages, plane "horizontal" or "vertical").
+    #[staticmethod]
+    #[pyo3(signature = (name, stages=None, plane=None))]
+    fn preset(name: &str, stages: Option<usize>, plane: Option<&str>) -> PyResult<Self> {
+        let plane = match plane {
+            None | Some("horizontal") => Plane::Horizontal,
+            Some("vertical") => Plane::Vertical,
+            Some(p) => return Err(bad(format!("plane '{p}': give \"horizontal\" or \"vertical\""))),
+        };
+        let p = match (name, stages) {
+            ("srv02", None) => Preset::Srv02,
+            ("quanser_2dsfl", None) => Preset::Quanser2dsfl,
+            ("chain", Some(n)) => Preset::Chain { stages: n, plane },
+            ("chain", None) => return Err(bad("preset 'chain': give stages=N (1 … 64)")),
+            ("srv02" | "quanser_2dsfl", Some(_)) => {
+                return Err(bad(format!("preset '{name}' has a fixed stage count; stages= is for \"chain\"")))
+            }
+            (other, _) => {
+                return Err(bad(format!(
+                    "preset '{other}': give \"srv02\", \"quanser_2dsfl\" or \"chain\""
+                )))
+            }
+        };
+        let text = generate::render(&ArmInput::Preset(p), false).map_err(err)?;
+        let desc = ArmDescription::from_urdf_str(&text, name).map_err(err)?;
+        Ok(Arm {
+            desc,
+            urdf: Some(text),
+        })
+    }
+
+    /// The number of stages N.
+    #[getter]
+    fn n_stages(&self) -> usize {
+        self.desc.n_stages()
+    }
+
+    /// The URDF text (for a file or a preset).
+    fn to_urdf(&self) -> PyResult<String> {
+        self.urdf
+            .clone()
+            .ok_or_else(|| bad("this arm was derived from a scenario and has no URDF of its own; use the scenario's plant.urdf"))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Arm(n_stages={})", self.desc.n_stages())
+    }
+}
+
+/// The analytic plant of an arm: the paper's 4-state model when it is exact, else the
+/// articulated-body chain.
+enum Analytic {
+    Four(AnalyticPlant),
+    Chain(AnalyticChainPlant),
+}
+
+/// A plant stepped from Python.
+#[pyclass(module = "flexarm", name = "Plant")]
+struct Plant {
+    plant: Mutex<Box<dyn PlantTrait>>,
+    /// The analytic plant again, for derivative() (None on rapier).
+    analytic: Option<Mutex<Analytic>>,
+    n: usize,
+}
+
+fn analytic_of(arm: &ArmDescription, substeps: u32) -> PyResult<Analytic> {
+    use flexarm::scenario::factory::AnalyticModel;
+    let n = arm.n_stages();
+    Ok(match AnalyticModel::for_arm(arm) {
+        AnalyticModel::FourState => {
+            let p = arm.stages[0].lumped();
+            Analytic::Four(
+                AnalyticPlant::new(p.coefficients(), Disturbance::NONE, substeps)
+                    .with_coulomb(arm.stages[0].coulomb, p.jeq),
+            )
+        }
+        AnalyticModel::Chain => {
+            let model = Arc::new(flexarm::dynamics::ChainModel::new(arm).map_err(err)?);
+            Analytic::Chain(
+                AnalyticChainPlant::new(model, vec![Disturbance::NONE; n], substeps)
+                    .map_err(err)?,
+            )
+        }
+    })
+}
+
+/// ẋ = f(t, x, u) of the analytic plant `a`.
+fn derivative_of(a: &mut Analytic, t: f64, x: &[f64], u: &[f64]) -> Vec<f64> {
+    match a {
+        Analytic::Four(p) => {
+            let s = flexarm::model::State::from_column_slice(x);
+            p.derivative(t, &s, u[0]).as_slice().to_vec()
+        }
+        Analytic::Chain(p) => {
+            let mut dx = vec![0.0; x.len()];
+            p.derivative(t, x, u, &mut dx);
+            dx
+        }
+    }
+}
+
+fn finite(name: &str, v: &[f64], len: usize) -> PyResult<()> {
+    if v.len() != len {
+        return Err(bad(format!("{name}: {} values given, {len} expected (4 per stage: y, ẏ, θ, θ̇ for x; one per stage for u)", v.len())));
+    }
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(bad(format!("{name}[{i}] = {}: must be a finite number", v[i])));
+    }
+    Ok(())
+}
+
+#[pymethods]
+impl Plant {
+    /// Plant(arm, kind="analytic", substeps=1): the arm's analytic model (RK4, `substeps`
+    /// steps per advance) or its rapier multibody (default options), at rest, without a
+    /// disturbance.
+    #[new]
+    #[pyo3(signature = (arm, kind="analytic", substeps=1))]
+    fn new(arm: &Arm, kind: &str, substeps: u32) -> PyResult<Self> {
+        if substeps == 0 {
+            return Err(bad("substeps: must be ≥ 1"));
+        }
+        let n = arm.desc.n_stages();
+        let (plant, analytic): (Box<dyn PlantTrait>, _) = match plant_kind(kind)? {
+            PlantKind::Analytic => match analytic_of(&arm.desc, substeps)? {
+                Analytic::Four(p) => (
+                    Box::new(p.clone()),
+                    Some(Mutex::new(Analytic::Four(p))),
+                ),
+                Analytic::Chain(p) => (
+                    Box::new(p.clone()),
+                    Some(Mutex::new(Analytic::Chain(p))),
+                ),
+            },
+            PlantKind::Rapier => (
+                Box::new(
+                    RapierPlant::new(
+                        &arm.desc,
+                        &vec![Disturbance::NONE; n],
+                        Default::default(),
+                    )
+                    .map_err(err)?,
+                ),
+                None,
+            ),
+        };
+        Ok(Plant {
+            plant: Mutex::new(plant),
+            analytic,
+            n,
+        })
+    }
+
+    /// reset(x0): sets the state, x0 = [y1, ẏ1, θ1, θ̇1, y2, …] (rad, rad/s; 4 per stage).
+    fn reset(&self, x0: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
+        let x = x0.as_slice()?;
+        finite("x0", x, 4 * self.n)?;
+        self.plant
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .reset(x)
+            .map_err(err)
+    }
+
+    /// advance(t0, dt, u): integrates over [t0, t0 + dt] (s) with the input u held (V per
+    /// stage; a float for one stage).
+    fn advance(&self, t0: f64, dt: f64, u: &Bound<'_, PyAny>) -> PyResult<()> {
+        let u: Vec<f64> = match u.extract::<f64>() {
+            Ok(v) => vec![v],
+            Err(_) => u
+                .extract::<Vec<f64>>()
+                .map_err(|_| bad("u: give a float or one float per stage (V)"))?,
+        };
+        finite("u", &u, self.n)?;
+        if !(t0.is_finite() && dt.is_finite() && dt > 0.0) {
+            return Err(bad(format!("t0 = {t0}, dt = {dt}: t0 must be finite and dt > 0 (s)")));
+        }
+        self.plant
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .advance(t0, dt, &u)
+            .map_err(err)
+    }
+
+    /// The state (a numpy copy): [y1, ẏ1, θ1, θ̇1, …] (rad, rad/s).
+    #[getter]
+    fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let p = self.plant.lock().unwrap_or_else(|p| p.into_inner());
+        PyArray1::from_slice(py, p.state())
+    }
+
+    /// derivative(t, x, u): ẋ = f(t, x, u) of the analytic plant (rad/s, rad/s²), e.g. for
+    /// linearization by finite differences. Not defined for rapier.
+    fn derivative<'py>(
+        &self,
+        py: Python<'py>,
+        t: f64,
+        x: PyReadonlyArray1<'_, f64>,
+        u: &Bound<'_, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let Some(a) = &self.analytic else {
+            return Err(bad("derivative(): defined for the analytic plant only (rapier integrates its own multibody)"));
+        };
+        let x = x.as_slice()?;
+        finite("x", x, 4 * self.n)?;
+        let u: Vec<f64> = match u.extract::<f64>() {
+            Ok(v) => vec![v],
+            Err(_) => u
+                .extract::<Vec<f64>>()
+                .map_err(|_| bad("u: give a float or one float per stage (V)"))?,
+        };
+        finite("u", &u, self.n)?;
+        let mut a = a.lock().unwrap_or_else(|p| p.into_inner());
+        Ok(PyArray1::from_vec(py, derivative_of(&mut a, t, x, &u)))
+    }
+}
+
+/// linearize(arm, x=None, u=None) → (A, B, C, D): the analytic model about (x, u) (rest by
+/// default). State [y1, ẏ1, θ1, θ̇1, …], input one voltage per stage, output the full state
+/// (C = I, D = 0). The 4-state SRV02 model is affine, so its A and B are exact (paper Eq. 9);
+/// the chain's are central differences of its derivative (step 1e-6 in rad, rad/s and V).
+#[pyfunction]
+#[pyo3(signature = (arm, x=None, u=None))]
+fn linearize<'py>(
+    py: Python<'py>,
+    arm: &Arm,
+    x: Option<PyReadonlyArray1<'_, f64>>,
+    u: Option<PyReadonlyArray1<'_, f64>>,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let n = arm.desc.n_stages();
+    let nx = 4 * n;
+    let x0 = match &x {
+        Some(x) => x.as_slice()?.to_vec(),
+        None => vec![0.0; nx],
+    };
+    let u0 = match &u {
+        Some(u) => u.as_slice()?.to_vec(),
+        None => vec![0.0; n],
+    };
+    finite("x", &x0, nx)?;
+    finite("u", &u0, n)?;
+    let mut plant = analytic_of(&arm.desc, 1)?;
+    let affine = matches!(plant, Analytic::Four(_)) && !arm.desc.stages[0].coulomb.is_active();
+    let mut f = |x: &[f64], u: &[f64]| derivative_of(&mut plant, 0.0, x, u);
+    let mut a = vec![vec![0.0; nx]; nx];
+    let mut b = vec![vec![0.0; n]; nx];
+    let f0 = f(&x0, &u0);
+    let h = 1e-6;
+    for j in 0..nx + n {
+        let (mut xp, mut up) = (x0.clone(), u0.clone());
+        let (mut xm, mut um) = (x0.clone(), u0.clone());
+        let col: Vec<f64> = if affine {
+            // f(x0 + e_j) − f(x0): exact up to round-off for an affine f.
+            if j < nx { xp[j] += 1.0 } else { up[j - nx] += 1.0 }
+            f(&xp, &up).iter().zip(&f0).map(|(p, q)| p - q).collect()
+        } else {
+            if j < nx {
+                xp[j] += h;
+                xm[j] -= h;
+            } else {
+                up[j - nx] += h;
+                um[j - nx] -= h;
+            }
+            let (fp, fm) = (f(&xp, &up), f(&xm, &um));
+            fp.iter().zip(&fm).map(|(p, q)| (p - q) / (2.0 * h)).collect()
+        };
+        for i in 0..nx {
+            if j < nx {
+                a[i][j] = col[i];
+            } else {
+                b[i][j - nx] = col[i];
+            }
+        }
+    }
+    let c: Vec<Vec<f64>> = (0..nx)
+        .map(|i| (0..nx).map(|j| if i == j { 1.0 } else { 0.0 }).collect())
+        .collect();
+    let d = vec![vec![0.0; n]; nx];
+    let arr = |m: &Vec<Vec<f64>>| PyArray2::from_vec2(py, m).map_err(|e| bad(e.to_string()));
+    PyTuple::new(py, [arr(&a)?, arr(&b)?, arr(&c)?, arr(&d)?])
+}
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("FlexarmError", m.py().get_type::<FlexarmError>())?;
+    m.add_class::<Scenario>()?;
+    m.add_class::<RunResult>()?;
+    m.add_class::<Arm>()?;
+    m.add_class::<Plant>()?;
+    m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(linearize, m)?)?;
+    Ok(())
+}
