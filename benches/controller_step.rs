@@ -45,9 +45,9 @@ fn bench(c: &mut Criterion) {
         })
         .collect();
     for entry in CompareSet::embedded().unwrap().controllers {
-        let s = base
-            .modified(|sp| sp.controller = entry.spec.clone())
-            .unwrap();
+        // The embedded set holds built-in laws only (their [controller] tables).
+        let spec = entry.spec.clone().expect("a built-in law");
+        let s = base.modified(|sp| sp.controller = spec).unwrap();
         let ctrl = s.controller().unwrap();
         let reference = s.reference().clone();
         let z0 = init_single(ctrl.as_ref(), 1.0, &samples[0].1, &reference.sample(1.0));
