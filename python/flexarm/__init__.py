@@ -26,7 +26,17 @@ A short tour::
 whole contract.
 """
 
-from ._native import Arm, FlexarmError, Plant, RunResult, Scenario, linearize, run
+from ._native import (
+    Arm,
+    FlexarmError,
+    Plant,
+    RunResult,
+    Scenario,
+    compare,
+    linearize,
+    rollout,
+    run,
+)
 
 __all__ = [
     "Arm",
@@ -34,6 +44,8 @@ __all__ = [
     "Plant",
     "RunResult",
     "Scenario",
+    "compare",
     "linearize",
+    "rollout",
     "run",
 ]

@@ -408,17 +408,7 @@ fn run(
     let raised = Arc::new(Mutex::new(None));
     let mut exp = Experiment::new(sc);
     if let Law::Python(obj) = law {
-        let name = obj
-            .bind(py)
-            .getattr("name")
-            .and_then(|n| n.extract::<String>())
-            .unwrap_or_else(|_| {
-                obj.bind(py)
-                    .get_type()
-                    .name()
-                    .map(|n| n.to_string())
-                    .unwrap_or_else(|_| "python".into())
-            });
+        let name = py_name(py, &obj);
         exp = exp.with_digital(PyLaw {
             obj,
             name,
@@ -427,18 +417,184 @@ fn run(
         });
     }
     let outcome = py.detach(|| exp.run()).map_err(err)?;
-    if let Some(e) = raised.lock().unwrap_or_else(|p| p.into_inner()).take() {
-        let t = outcome
-            .stop_reason()
-            .unwrap_or_else(|| "the run".to_string());
-        let wrapped = FlexarmError::new_err(format!("the controller raised; {t}"));
-        wrapped.set_cause(py, Some(e));
-        return Err(wrapped);
-    }
+    let stop = outcome.stop_reason().unwrap_or_else(|| "the run".to_string());
+    reraise(py, &raised, &stop)?;
     if let Some(dir) = out {
         py.detach(|| outcome.write(&dir, plots)).map_err(err)?;
     }
     Ok(RunResult { outcome })
+}
+
+/// A Python controller as one run's law: a deep copy of `obj` (so that runs in parallel never
+/// share its state), named as `run` names it.
+fn py_law_for_run(obj: &Py<PyAny>, name: &str, n: usize, raised: &Arc<Mutex<Option<PyErr>>>) -> flexarm::Result<PyLaw> {
+    let copy = Python::attach(|py| -> PyResult<Py<PyAny>> {
+        let copy = py.import("copy")?.call_method1("deepcopy", (obj.bind(py),))?;
+        Ok(copy.unbind())
+    })
+    .map_err(|e| flexarm::Error::Usage(format!("controller '{name}': copy.deepcopy failed ({e}); a controller must be copyable so that each run gets its own")))?;
+    Ok(PyLaw {
+        obj: copy,
+        name: name.to_string(),
+        n,
+        raised: raised.clone(),
+    })
+}
+
+/// The name a Python controller carries in reports: its `name` attribute, else its class's.
+fn py_name(py: Python<'_>, obj: &Py<PyAny>) -> String {
+    let o = obj.bind(py);
+    o.getattr("name")
+        .and_then(|n| n.extract::<String>())
+        .unwrap_or_else(|_| {
+            o.get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_else(|_| "python".into())
+        })
+}
+
+/// The first exception a Python controller raised, as the cause of a FlexarmError.
+fn reraise(py: Python<'_>, raised: &Arc<Mutex<Option<PyErr>>>, what: &str) -> PyResult<()> {
+    match raised.lock().unwrap_or_else(|p| p.into_inner()).take() {
+        None => Ok(()),
+        Some(e) => {
+            let wrapped = FlexarmError::new_err(format!("the controller raised; {what}"));
+            wrapped.set_cause(py, Some(e));
+            Err(wrapped)
+        }
+    }
+}
+
+/// compare(scenarios, controllers, plants=("analytic",), out="results", plots=True) → list of
+/// dicts: every controller on every scenario and plant, the report `flexarm compare` writes
+/// (out/compare/report.md), and its metrics table (one dict per run: scenario, plant,
+/// controller, then the metrics). `controllers` maps a label to a Python controller, a
+/// built-in law's name ("lqr") or a [controller] table as a dict. Runs go in parallel; each
+/// gets its own copy (copy.deepcopy) of a Python controller.
+#[pyfunction]
+#[pyo3(signature = (scenarios, controllers, plants=vec!["analytic".to_string()], out=PathBuf::from("results"), plots=true))]
+fn compare(
+    py: Python<'_>,
+    scenarios: Vec<PyRef<'_, Scenario>>,
+    controllers: &Bound<'_, PyDict>,
+    plants: Vec<String>,
+    out: PathBuf,
+    plots: bool,
+) -> PyResult<Vec<Py<PyDict>>> {
+    use flexarm::compare::{CompareOptions, CompareSet, UserLaw};
+    if scenarios.is_empty() {
+        return Err(bad("scenarios: give at least one flexarm.Scenario"));
+    }
+    let scs: Vec<RsScenario> = scenarios.iter().map(|s| s.inner.clone()).collect();
+    let mut specs = Vec::new();
+    let mut users = Vec::new();
+    for (label, c) in controllers.iter() {
+        let label: String = label
+            .extract()
+            .map_err(|_| bad("controllers: keys are labels (str)"))?;
+        match law_of(Some(&c))? {
+            Law::Own => return Err(bad(format!("controllers['{label}']: None is not a law"))),
+            Law::Table(t) => {
+                let spec = t
+                    .try_into()
+                    .map_err(|e: toml::de::Error| bad(format!("controllers['{label}']: {}", e.message().trim())))?;
+                specs.push((Some(label), spec));
+            }
+            Law::Python(obj) => users.push((label, obj)),
+        }
+    }
+    let kinds = plants
+        .iter()
+        .map(|p| plant_kind(p))
+        .collect::<PyResult<Vec<_>>>()?;
+    if specs.is_empty() {
+        return Err(bad("compare: give at least one built-in law beside the Python controllers (e.g. \"barrier_ismc\" or \"lqr\"): the report compares against the baselines"));
+    }
+    let raised = Arc::new(Mutex::new(None));
+    let mut set = CompareSet::new("python", specs, scs).map_err(err)?;
+    for (label, obj) in users {
+        let name = label.clone();
+        let raised = raised.clone();
+        let obj = Arc::new(obj);
+        set = set
+            .with_user_law(
+                &label,
+                UserLaw::digital(move |sc| py_law_for_run(&obj, &name, sc.n_stages(), &raised)),
+            )
+            .map_err(err)?;
+    }
+    let opts = CompareOptions {
+        plants: kinds,
+        duration: None,
+        progress: false,
+        plots,
+    };
+    let (results, _files) = py.detach(|| flexarm::compare::compare(&set, &out, &opts)).map_err(err)?;
+    reraise(py, &raised, "its runs stopped; the report marks them")?;
+    results
+        .iter()
+        .map(|r| {
+            let d = PyDict::new(py);
+            d.set_item("scenario", &r.planned.scenario)?;
+            d.set_item("plant", r.planned.plant)?;
+            d.set_item("controller", &set.controllers[r.planned.controller].label)?;
+            d.set_item("completed", r.output.stopped.is_none())?;
+            d.set_item("stop_reason", r.output.stopped.as_ref().map(|e| e.to_string()))?;
+            for (k, v) in r.entries() {
+                d.set_item(k, json_to_py(py, &v)?)?;
+            }
+            Ok(d.unbind())
+        })
+        .collect()
+}
+
+/// rollout(scenarios, controller=None, plant=None, threads=None) → list of RunResult: many
+/// runs in parallel in Rust with the interpreter released (a Python controller is copied per
+/// run with copy.deepcopy and takes the interpreter for each of its steps). The results are
+/// those of running the scenarios one by one, in their order, whatever `threads` (default:
+/// one per core).
+#[pyfunction]
+#[pyo3(signature = (scenarios, controller=None, plant=None, threads=None))]
+fn rollout(
+    py: Python<'_>,
+    scenarios: Vec<PyRef<'_, Scenario>>,
+    controller: Option<&Bound<'_, PyAny>>,
+    plant: Option<&str>,
+    threads: Option<usize>,
+) -> PyResult<Vec<RunResult>> {
+    use rayon::prelude::*;
+    let law = law_of(controller)?;
+    let scs = scenarios
+        .iter()
+        .map(|s| prepared(&s.inner, plant, &law))
+        .collect::<PyResult<Vec<_>>>()?;
+    let py_obj = match &law {
+        Law::Python(o) => Some((Arc::new(o.clone_ref(py)), py_name(py, o))),
+        _ => None,
+    };
+    let raised = Arc::new(Mutex::new(None));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| bad(format!("threads: {e}")))?;
+    let outcomes = py.detach(|| {
+        pool.install(|| {
+            scs.into_par_iter()
+                .map(|sc| {
+                    let n = sc.n_stages();
+                    let mut exp = Experiment::new(sc);
+                    if let Some((obj, name)) = &py_obj {
+                        exp = exp.with_digital(py_law_for_run(obj, name, n, &raised)?);
+                    }
+                    exp.run()
+                })
+                .collect::<flexarm::Result<Vec<_>>>()
+        })
+    });
+    let outcomes = outcomes.map_err(err)?;
+    reraise(py, &raised, "the runs it stopped say where")?;
+    Ok(outcomes.into_iter().map(|outcome| RunResult { outcome }).collect())
 }
 
 /// An arm description: a URDF with flexarm's extension (stages, motors, springs).
@@ -757,5 +913,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Plant>()?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(linearize, m)?)?;
+    m.add_function(wrap_pyfunction!(compare, m)?)?;
+    m.add_function(wrap_pyfunction!(rollout, m)?)?;
     Ok(())
 }

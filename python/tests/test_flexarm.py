@@ -247,3 +247,37 @@ def test_the_quickstart_runs(tmp_path):
     )
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "tip_pd" / "metrics.json").is_file()
+
+
+def test_compare_puts_a_python_law_beside_the_builtin_ones(tmp_path):
+    """The Python LQR next to the built-in LQR in one comparison: its rows equal the built-in
+    law's to 1e-9 (the same law, as in the run test), and the report names it."""
+    sc = lqr_sine_sampled(duration=2.0)
+    rows = flexarm.compare(
+        [sc],
+        {"lqr": "lqr", "py_lqr": PythonLqr(flexarm.Arm.preset("srv02"))},
+        out=str(tmp_path),
+        plots=False,
+    )
+    by = {r["controller"]: r for r in rows}
+    assert set(by) == {"lqr", "py_lqr"}
+    for k, v in by["lqr"].items():
+        if isinstance(v, float):
+            assert abs(v - by["py_lqr"][k]) <= 1e-9 * max(abs(v), 1e-12) + 1e-15, k
+    report = (tmp_path / "compare" / "report.md").read_text()
+    assert "py_lqr" in report
+
+
+def test_rollout_is_the_runs_one_by_one_on_any_thread_count():
+    scs = [lqr_sine_sampled(duration=0.5).set("plant.stiffness_scale", s) for s in (0.8, 1.0, 1.2)]
+    law = PythonLqr(flexarm.Arm.preset("srv02"))
+    one = flexarm.rollout(scs, controller=law, threads=1)
+    two = flexarm.rollout(scs, controller=law, threads=2)
+    alone = [flexarm.run(s, controller=law) for s in scs]
+    for a, b, c in zip(one, two, alone):
+        for k in a.trajectory:
+            np.testing.assert_array_equal(a.trajectory[k], b.trajectory[k])
+            np.testing.assert_array_equal(a.trajectory[k], c.trajectory[k])
+        assert a.metrics == b.metrics == c.metrics
+    builtin = flexarm.rollout(scs, threads=2)
+    assert [r.metrics["controller"] for r in builtin] == ["lqr"] * 3
