@@ -546,3 +546,58 @@ fn shipped_sweep_files_pass_their_checks() {
         ]
     );
 }
+
+/// A law registered with the group (`kind = "user"`) runs in a sweep beside the built-in laws:
+/// registered as the built-in LQR built by hand (same weights, nominal model and feedforward),
+/// its cases' metric columns equal the `lqr` cases' bit for bit, since the same code computes
+/// them. An unregistered name is an error naming `controller.name`.
+#[test]
+fn a_registered_user_law_runs_in_a_sweep_beside_the_builtin_ones() {
+    use flexarm::control::{Feedforward, Lqr, LqrWeights};
+    use flexarm::scenario::{ArmCache, ResolveOptions, UserLaw};
+    use flexarm::sweep::{self, Sweep, SweepOptions};
+    use std::sync::Arc;
+    let dir = scratch("user_law");
+    let file = dir.join("user_law.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "name = \"user_law\"\nbase = \"{}\"\n[set.timing]\ncoupling = \"sampled\"\nduration_s = 0.3\n\
+             [[axis]]\nfield = \"controller\"\nname = \"law\"\nvalues = [{{ kind = \"lqr\" }}, {{ kind = \"user\", name = \"my_lqr\" }}]\n\
+             labels = [\"lqr\", \"my_lqr\"]\n\
+             [[axis]]\nfield = \"plant.stiffness_scale\"\nvalues = [0.8, 1.2]\n",
+            shipped("lqr_sine")
+        ),
+    )
+    .unwrap();
+    let law = UserLaw::new(|sc| {
+        let nominal = sc.nominal_params().coefficients();
+        Ok(Box::new(
+            Lqr::new(LqrWeights::default(), nominal, Feedforward::ModelInverse)
+                .map_err(|e| flexarm::Error::Failed(e.to_string()))?,
+        ))
+    });
+    let arms = Arc::new(ArmCache::new(ResolveOptions::default()).unwrap().with_law("my_lqr", law));
+    let sw = Sweep::from_file_in(&file, &arms).unwrap();
+    let opts = SweepOptions {
+        progress: false,
+        plots: false,
+        ..Default::default()
+    };
+    sweep::run::run(&sw, &dir, &opts).unwrap();
+    let csv = std::fs::read_to_string(dir.join("user_law/results.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 4);
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let rms = header.iter().position(|h| *h == "rms_e1_deg").unwrap();
+    let law_col = header.iter().position(|h| *h == "law").unwrap();
+    // Cases in order: (lqr, 0.8), (lqr, 1.2), (my_lqr, 0.8), (my_lqr, 1.2).
+    assert_eq!((rows[0][law_col], rows[2][law_col]), ("lqr", "my_lqr"));
+    for k in 0..2 {
+        assert_eq!(rows[k][rms], rows[k + 2][rms], "case {k}");
+        assert_ne!(rows[k][rms], "");
+    }
+    // Without the registration the same file is refused, naming the field.
+    let e = Sweep::from_file(&file).err().expect("refused");
+    assert!(e.to_string().contains("controller.name") && e.to_string().contains("my_lqr"), "{e}");
+}

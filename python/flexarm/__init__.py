@@ -36,6 +36,7 @@ from ._native import (
     linearize,
     rollout,
     run,
+    sweep,
 )
 
 __all__ = [
@@ -48,4 +49,5 @@ __all__ = [
     "linearize",
     "rollout",
     "run",
+    "sweep",
 ]

@@ -597,6 +597,65 @@ fn rollout(
     Ok(outcomes.into_iter().map(|outcome| RunResult { outcome }).collect())
 }
 
+/// sweep(file, laws=None, out="results", plots=False, threads=None) → the results folder:
+/// runs a sweep file as `flexarm sweep` does (results.csv, summary.md, plots) and returns
+/// out/<sweep name>. `laws` maps a name to a Python controller that the sweep's controller
+/// tables name with `{ kind = "user", name = "…" }`; each case gets its own copy
+/// (copy.deepcopy).
+#[pyfunction]
+#[pyo3(signature = (file, laws=None, out=PathBuf::from("results"), plots=false, threads=None))]
+fn sweep(
+    py: Python<'_>,
+    file: PathBuf,
+    laws: Option<&Bound<'_, PyDict>>,
+    out: PathBuf,
+    plots: bool,
+    threads: Option<usize>,
+) -> PyResult<String> {
+    use flexarm::scenario::{ArmCache, ResolveOptions, UserLaw};
+    use flexarm::sweep::{self, Sweep, SweepOptions};
+    let raised = Arc::new(Mutex::new(None));
+    let mut arms = ArmCache::new(ResolveOptions::default()).map_err(err)?;
+    if let Some(laws) = laws {
+        for (name, obj) in laws.iter() {
+            let name: String = name
+                .extract()
+                .map_err(|_| bad("laws: keys are the names the sweep's tables use (str)"))?;
+            let Law::Python(obj) = law_of(Some(&obj))? else {
+                return Err(bad(format!("laws['{name}']: give a Python controller (an object with step(t, x, refs)); built-in laws are named by kind in the sweep file")));
+            };
+            let (label, raised, obj) = (name.clone(), raised.clone(), Arc::new(obj));
+            arms = arms.with_law(
+                &name,
+                UserLaw::digital(move |sc| py_law_for_run(&obj, &label, sc.n_stages(), &raised)),
+            );
+        }
+    }
+    let arms = Arc::new(arms);
+    let opts = SweepOptions {
+        progress: false,
+        plots,
+        ..Default::default()
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| bad(format!("threads: {e}")))?;
+    // Detached from the interpreter from the start: checking the sweep resolves its cases on
+    // worker threads, and a Python law's copy there needs to attach.
+    let name = py
+        .detach(|| {
+            pool.install(|| -> flexarm::Result<String> {
+                let sw = Sweep::from_file_in(&file, &arms)?;
+                sweep::run::run(&sw, &out, &opts)?;
+                Ok(sw.spec.name.clone())
+            })
+        })
+        .map_err(err)?;
+    reraise(py, &raised, "the cases it stopped are rows with status 'stopped' in results.csv")?;
+    Ok(out.join(name).display().to_string())
+}
+
 /// An arm description: a URDF with flexarm's extension (stages, motors, springs).
 #[pyclass(module = "flexarm", name = "Arm")]
 #[derive(Clone)]
@@ -915,5 +974,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(linearize, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(rollout, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep, m)?)?;
     Ok(())
 }

@@ -281,3 +281,24 @@ def test_rollout_is_the_runs_one_by_one_on_any_thread_count():
         assert a.metrics == b.metrics == c.metrics
     builtin = flexarm.rollout(scs, threads=2)
     assert [r.metrics["controller"] for r in builtin] == ["lqr"] * 3
+
+
+def test_sweep_runs_a_python_law_named_in_the_sweep_file(tmp_path):
+    """A sweep file's controller axis names the Python LQR (`kind = "user"`) beside the
+    built-in one; its rows in results.csv equal the built-in rows to 1e-9 (the same law)."""
+    import csv
+
+    f = tmp_path / "py.toml"
+    f.write_text(
+        f'name = "py"\nbase = "{ROOT}/scenarios/lqr_sine.toml"\n'
+        '[set.timing]\ncoupling = "sampled"\nduration_s = 0.5\n'
+        '[[axis]]\nfield = "controller"\nname = "law"\n'
+        'values = [{ kind = "lqr" }, { kind = "user", name = "py_lqr" }]\nlabels = ["lqr", "py_lqr"]\n'
+    )
+    folder = flexarm.sweep(str(f), laws={"py_lqr": PythonLqr(flexarm.Arm.preset("srv02"))}, out=str(tmp_path))
+    rows = list(csv.DictReader(open(Path(folder) / "results.csv")))
+    assert [r["law"] for r in rows] == ["lqr", "py_lqr"]
+    a, b = float(rows[0]["rms_e1_deg"]), float(rows[1]["rms_e1_deg"])
+    assert abs(a - b) <= 1e-9 * a
+    with pytest.raises(flexarm.FlexarmError, match="py_lqr"):
+        flexarm.sweep(str(f), out=str(tmp_path / "none"))

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::embedded;
 use crate::error::{Error, Result};
-use crate::control::Controller;
+pub use crate::scenario::UserLaw;
 use crate::scenario::{ArmCache, ControllerSpec, Scenario};
 
 pub use crate::embedded::{DEFAULT_SET, DEFAULT_SET_SOURCE};
@@ -73,39 +73,6 @@ pub struct ControllerEntry {
     pub spec: Option<ControllerSpec>,
     /// A user's law ([`CompareSet::with_user_law`]).
     pub user: Option<UserLaw>,
-}
-
-/// A user's law in a comparison: built for each run from the run's resolved scenario (its
-/// nominal model, stage count, period), so that runs in parallel never share a law's state.
-#[derive(Clone)]
-pub struct UserLaw(pub Arc<dyn Fn(&Scenario) -> Result<Box<dyn Controller>> + Send + Sync>);
-
-impl UserLaw {
-    /// The law `make` builds.
-    pub fn new(
-        make: impl Fn(&Scenario) -> Result<Box<dyn Controller>> + Send + Sync + 'static,
-    ) -> Self {
-        UserLaw(Arc::new(make))
-    }
-
-    /// A digital law ([`crate::control::DigitalController`]) built per run by `make`.
-    pub fn digital<D: crate::control::DigitalController + 'static>(
-        make: impl Fn(&Scenario) -> Result<D> + Send + Sync + 'static,
-    ) -> Self {
-        Self::new(move |sc| Ok(Box::new(crate::control::Digital::new(make(sc)?))))
-    }
-}
-
-impl std::fmt::Debug for UserLaw {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("UserLaw(..)")
-    }
-}
-
-impl PartialEq for UserLaw {
-    fn eq(&self, other: &Self) -> bool {
-        Arc::ptr_eq(&self.0, &other.0)
-    }
 }
 
 /// A resolved comparison set.

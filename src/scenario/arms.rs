@@ -34,6 +34,48 @@ pub struct ResolveOptions {
 pub struct ArmCache {
     loaded: Mutex<Vec<(PathBuf, Loaded)>>,
     options: ResolveOptions,
+    /// The user laws a `kind = "user"` controller table may name.
+    laws: Vec<(String, UserLaw)>,
+}
+
+/// A user's law, built for each run from the run's resolved scenario (its nominal model, stage
+/// count, period), so that runs in parallel never share a law's state. A scenario names it
+/// with `[controller] kind = "user"`, `name = "…"` once it is registered with the scenario's
+/// group ([`ArmCache::with_law`]).
+#[derive(Clone)]
+pub struct UserLaw(
+    pub Arc<dyn Fn(&super::Scenario) -> Result<Box<dyn crate::control::Controller>> + Send + Sync>,
+);
+
+impl UserLaw {
+    /// The law `make` builds.
+    pub fn new(
+        make: impl Fn(&super::Scenario) -> Result<Box<dyn crate::control::Controller>>
+            + Send
+            + Sync
+            + 'static,
+    ) -> Self {
+        UserLaw(Arc::new(make))
+    }
+
+    /// A digital law ([`crate::control::DigitalController`]) built per run by `make`.
+    pub fn digital<D: crate::control::DigitalController + 'static>(
+        make: impl Fn(&super::Scenario) -> Result<D> + Send + Sync + 'static,
+    ) -> Self {
+        Self::new(move |sc| Ok(Box::new(crate::control::Digital::new(make(sc)?))))
+    }
+}
+
+impl std::fmt::Debug for UserLaw {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("UserLaw(..)")
+    }
+}
+
+impl PartialEq for UserLaw {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0)
+    }
 }
 
 /// One loaded description and the value `plant.urdf` resolves to (made absolute, so that the
@@ -58,7 +100,32 @@ impl ArmCache {
         Ok(ArmCache {
             loaded: Mutex::default(),
             options,
+            laws: Vec::new(),
         })
+    }
+
+    /// The cache with the user law `law` registered under `name` (a later registration of
+    /// the same name replaces it).
+    pub fn with_law(mut self, name: &str, law: UserLaw) -> Self {
+        self.laws.retain(|(n, _)| n != name);
+        self.laws.push((name.to_string(), law));
+        self
+    }
+
+    /// The user law registered as `name`.
+    pub(crate) fn law(&self, name: &str) -> std::result::Result<&UserLaw, String> {
+        self.laws
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, l)| l)
+            .ok_or_else(|| {
+                let known: Vec<&str> = self.laws.iter().map(|(n, _)| n.as_str()).collect();
+                if known.is_empty() {
+                    format!("no user law '{name}' is registered: a kind = \"user\" controller runs only from a program that registers it (Rust: ArmCache::with_law; Python: flexarm.sweep(..., laws={{'{name}': controller}}))")
+                } else {
+                    format!("no user law '{name}' is registered; the registered ones are: {}", known.join(", "))
+                }
+            })
     }
 
     /// The options this group is resolved with.

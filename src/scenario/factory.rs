@@ -307,6 +307,13 @@ pub(super) fn controller(sc: &Scenario) -> Result<Box<dyn Controller>> {
             field_error(&bad, "gains", positive(c.gains.first_invalid()))?;
             Box::new(SuperTwisting::new(c.gains, nominal))
         }
+        ControllerSpec::User(u) => {
+            let law = sc
+                .arms
+                .law(&u.name)
+                .map_err(|e| bad("controller.name", e))?;
+            (law.0)(sc)?
+        }
         ControllerSpec::OpenLoop(o) => {
             let Some(profiles) = o.profile.for_stages(n) else {
                 return Err(bad(

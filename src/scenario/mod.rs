@@ -22,7 +22,7 @@ pub mod spec;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-pub use arms::{ArmCache, ResolveOptions};
+pub use arms::{ArmCache, ResolveOptions, UserLaw};
 pub use files::{collect_files, toml_error, DEFAULT_SCENARIOS};
 
 use crate::text::file_stem;

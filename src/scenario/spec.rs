@@ -252,6 +252,18 @@ pub enum ControllerSpec {
     MotorPd(MotorPdSpec),
     /// One LQR per joint with Quanser's weights ([`crate::control::DecoupledLqr`]).
     DecoupledLqr(DecoupledLqrSpec),
+    /// A law the running program registered under `name` (a Rust [`super::UserLaw`] or a
+    /// Python controller), built for each run from its resolved scenario.
+    User(UserSpec),
+}
+
+/// `kind = "user"`: a law registered with the group the scenario is resolved in
+/// ([`super::ArmCache::with_law`]; Python: the `laws=` of `flexarm.sweep`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UserSpec {
+    /// The name the law is registered under.
+    pub name: String,
 }
 
 /// `kind = "vector_ismc"`.

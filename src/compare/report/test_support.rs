@@ -33,6 +33,7 @@ pub(super) fn set(specs: &[ControllerSpec], names: &[&str]) -> CompareSet {
                 ControllerSpec::DecentralizedIsmc(_) => "decentralized_ismc",
                 ControllerSpec::MotorPd(_) => "motor_pd",
                 ControllerSpec::DecoupledLqr(_) => "decoupled_lqr",
+                ControllerSpec::User(u) => u.name.as_str(),
             }
             .to_string(),
             spec: Some(spec.clone()),
