@@ -168,6 +168,25 @@ impl Scenario {
         self.inner.spec.name.clone()
     }
 
+    /// The built-in LQR's gain K (V/rad, V s/rad on [y, ẏ, θ, θ̇]) for a scenario whose law is
+    /// `kind = "lqr"`: the crate's own CARE solution (Newton–Kleinman) on the nominal model
+    /// with the scenario's weights, as its runs use it.
+    fn lqr_gain<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let flexarm::scenario::ControllerSpec::Lqr(c) = &self.inner.spec.controller else {
+            return Err(bad(format!(
+                "lqr_gain(): scenario '{}' has no kind = \"lqr\" controller; set(\"controller\", \"lqr\") first",
+                self.inner.spec.name
+            )));
+        };
+        if self.inner.n_stages() != 1 {
+            return Err(bad("lqr_gain(): the LQR is a single-stage (SRV02) law"));
+        }
+        let nominal = self.inner.nominal_params().coefficients();
+        let lqr = flexarm::control::Lqr::new(c.weights, nominal, c.feedforward)
+            .map_err(|e| bad(format!("controller.weights: {e}")))?;
+        Ok(PyArray1::from_slice(py, lqr.gain().as_slice()))
+    }
+
     /// The number of stages N of its arm.
     #[getter]
     fn n_stages(&self) -> usize {

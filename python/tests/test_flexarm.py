@@ -302,3 +302,15 @@ def test_sweep_runs_a_python_law_named_in_the_sweep_file(tmp_path):
     assert abs(a - b) <= 1e-9 * a
     with pytest.raises(flexarm.FlexarmError, match="py_lqr"):
         flexarm.sweep(str(f), out=str(tmp_path / "none"))
+
+
+def test_python_controls_lqr_gives_the_builtin_gain():
+    """python-control's `lqr` (SLICOT's Schur method) on `linearize(srv02)` with the scenario's
+    weights gives the crate's K (Newton–Kleinman) to 1e-8 relative: two independent CARE
+    solvers agree to ~1e-12; 1e-8 leaves room for the conditioning of this weight choice."""
+    control = pytest.importorskip("control")
+    A, B, _, _ = flexarm.linearize(flexarm.Arm.preset("srv02"))
+    K, _, _ = control.lqr(A, B, np.diag([232.0, 0.0, 0.0, 0.0]), np.array([[1.0]]))
+    K = np.asarray(K).ravel()
+    builtin = flexarm.Scenario.builtin("lqr_sine").lqr_gain()
+    assert np.max(np.abs(K - builtin)) <= 1e-8 * np.max(np.abs(builtin))
