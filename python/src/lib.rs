@@ -411,7 +411,22 @@ impl RunResult {
     }
 }
 
-/// run(scenario, plant=None, controller=None, out=None, plots=False) → RunResult.
+/// run(scenario, plant=None, controller=None, out=None, plots=False) → RunResult
+///
+/// Runs `scenario` once and returns its metrics and trajectory.
+/// - plant: None (the scenario's own), "analytic" or "rapier".
+/// - controller: None (the scenario's [controller]), a built-in law's name ("lqr",
+///   "barrier_ismc", …), a [controller] table as a dict, or a Python object with
+///   step(t, x, refs) → u (V: a float, or one per stage) and optionally reset(t0, x, refs).
+///   x is the measured state [y1, ẏ1, θ1, θ̇1, …] (rad, rad/s, after the scenario's sensor
+///   models), refs an (N, 5) array [xd, ẋd, ẍd, x⃛d, x⁗d] (rad, rad/s, …). A Python
+///   controller is stepped once per sample in the sampled coupling (timing.period_s).
+/// - out: a folder to write what `flexarm run` writes (scenario.toml, trajectory.csv,
+///   metrics.json; the plots when plots=True).
+///
+/// Raises FlexarmError on bad input; an exception raised by the controller stops the run and
+/// is the FlexarmError's __cause__. A non-finite u stops the run (completed is False,
+/// stop_reason gives the time).
 #[pyfunction]
 #[pyo3(signature = (scenario, plant=None, controller=None, out=None, plots=false))]
 fn run(
@@ -756,7 +771,12 @@ enum Analytic {
     Chain(AnalyticChainPlant),
 }
 
-/// A plant stepped from Python.
+/// Plant(arm, kind="analytic", substeps=1): an arm's plant stepped from Python.
+///
+/// kind "analytic": the paper's 4-state model where it is exact (the SRV02), else the
+/// articulated-body chain; RK4 with `substeps` steps per advance. kind "rapier": the rapier
+/// multibody with its default options. At rest, without a disturbance. State
+/// [y1, ẏ1, θ1, θ̇1, …] (rad, rad/s), input one voltage per stage (V).
 #[pyclass(module = "flexarm", name = "Plant")]
 struct Plant {
     plant: Mutex<Box<dyn PlantTrait>>,
