@@ -1,7 +1,7 @@
 //! Every file compiled into the binary, in one table, so that `flexarm`, `flexarm compare` and
 //! `flexarm validate` run from any folder: the default and validation scenarios, the default
 //! comparison set, and the URDFs they name. Each entry is keyed by its path under the project
-//! root; the [`embed!`] macro takes each path once, so an entry's text is that file's by
+//! root; the `embed!` macro takes each path once, so an entry's text is that file's by
 //! construction. This module holds data only: parsing is the scenario layer's
 //! (`Scenario::from_embedded`).
 

@@ -52,7 +52,7 @@
 //! - [`dynamics`]: rigid-body algorithms of the N-stage chain (ABA, RNEA, CRBA, energies);
 //! - [`plant`]: the [`plant::Plant`] trait and its implementations;
 //! - [`control`]: the [`control::Controller`] trait and the control laws;
-//! - [`reference`]: reference trajectories with analytic derivatives;
+//! - [`reference`](mod@reference): reference trajectories with analytic derivatives;
 //! - [`sim`]: the closed loop (sampled or continuous coupling), with its timing documented;
 //! - [`metrics`]: every metric defined once, accumulated every tick;
 //! - [`scenario`]: TOML scenarios → runtime objects;

@@ -327,7 +327,7 @@ impl Controller for BarrierIsmc {
         ]
     }
 
-    /// φ1 = e2 = ẏ − ẋd, φ2 = e4 = (ẏ − θ̇) − vo, as [`BarrierIsmc::eval_stage`] computes them.
+    /// φ1 = e2 = ẏ − ẋd, φ2 = e4 = (ẏ − θ̇) − vo, as `BarrierIsmc::eval_stage` computes them.
     #[inline]
     fn surface_offset(&self, i: usize, x: &[f64], r: &[RefSample], z: &[f64]) -> f64 {
         if i == 0 {

@@ -3,7 +3,7 @@
 //! discontinuous switching law, and its boundary-layer (saturation) version — the chattering
 //! baseline the paper argues against (Utkin & Shi, "Integral sliding mode in systems operating
 //! under uncertainty conditions", CDC 1996; boundary layer: Slotine & Li, *Applied Nonlinear
-//! Control*, 1991, §7.3; the paper's SMC baselines Panchal et al. [17], Rsetam et al. [22]).
+//! Control*, 1991, §7.3; the paper's SMC baselines Panchal et al. \[17\], Rsetam et al. \[22\]).
 //!
 //! # The law
 //! ```text

@@ -10,7 +10,7 @@
 //! [`super::linear`], Q = diag(q) in V²/(unit of x_i)², R = r (dimensionless: V²/V²), so K is in
 //! V/rad and V s/rad. x_ref, V_ff per [`Feedforward`] (default: the nominal model's inverse
 //! along xd). Source: Anderson & Moore, *Optimal Control: Linear Quadratic Methods* (1990);
-//! the paper's LQR baseline is Dharavath & Ohri [20].
+//! the paper's LQR baseline is Dharavath & Ohri \[20\].
 //!
 //! # The solver: Newton–Kleinman
 //! Kleinman (IEEE TAC 13, 1968): from a stabilising K₀, iterate

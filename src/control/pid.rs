@@ -16,7 +16,7 @@
 //! (the PID does not use ẏ, θ or θ̇). The PID is given the scenario's saturation limit at
 //! construction, so its integrator stops winding up exactly when the simulator clamps Vm.
 //! There is no reference feedforward: it is the classical tip-angle PID the paper's
-//! literature uses as the simplest baseline (Akyuz & Bingul [1]).
+//! literature uses as the simplest baseline (Akyuz & Bingul \[1\]).
 //!
 //! # Default tuning (the source): Tyreus–Luyben on the nominal model
 //! Under proportional control Vm = Kp (xd − y) the nominal loop's characteristic polynomial is

@@ -10,7 +10,7 @@
 //! x = [y, ẏ, θ, θ̇] (rad, rad/s), Vm in V, (A, B) the nominal model of [`super::linear`];
 //! x_ref, V_ff per [`Feedforward`] (default: the nominal model's inverse along xd). Ackermann's
 //! formula: Ackermann (1972); Franklin, Powell & Emami-Naeini, *Feedback Control of Dynamic
-//! Systems*, §7.5. The paper's state-feedback baseline is Dharavath & Ohri [20].
+//! Systems*, §7.5. The paper's state-feedback baseline is Dharavath & Ohri \[20\].
 //!
 //! # Default poles (the source of the tuning)
 //! ζ = 0.6, ωn = 20 rad/s for the dominant pair and p3 = −30, p4 = −40 s⁻¹: the Quanser Rotary

@@ -2,7 +2,7 @@
 //! back-stepping structure ([`super::ismc_core`]) with each barrier term replaced by the
 //! super-twisting algorithm (Levant, "Sliding order and sliding accuracy in sliding mode
 //! control", Int. J. Control 58, 1993; Moreno & Osorio, CDC 2008; the paper's baseline
-//! Rsetam et al. [27], super-twisting-based ISMC).
+//! Rsetam et al. \[27\], super-twisting-based ISMC).
 //!
 //! # The law
 //! ```text
@@ -10,7 +10,7 @@
 //! Vms = −a2 |s2|^½ sign(s2) + w2,   ẇ2 = −b2 sign(s2)      (motor loop, rad/s²)
 //! ```
 //! everything else as in [`super::ismc_core`]; w1(0) = w2(0) = 0 in slots 4, 5 of
-//! [`CtrlState`]. Units: s in rad/s, a_i in rad^½ s^−3/2, b_i in rad/s³. The control is
+//! `CtrlState`. Units: s in rad/s, a_i in rad^½ s^−3/2, b_i in rad/s³. The control is
 //! continuous (the discontinuity is integrated), and with |δ̇_i| ≤ L_i the surface reaches
 //! s_i = ṡ_i = 0 in finite time for b_i > L_i and a_i large enough.
 //!

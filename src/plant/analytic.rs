@@ -21,9 +21,9 @@ use crate::numerics::{rk4_step, TimeMemo};
 /// stage times (once for the two middle stages, which share t + h/2); the global error is
 /// O(h⁴), h = dt/substeps.
 ///
-/// One fast path ([`AnalyticPlant::step`]): without friction, a step that starts on the grid of
+/// One fast path (`AnalyticPlant::step`): without friction, a step that starts on the grid of
 /// stage times m·h/2 (every step of a loop whose ticks are k·dt, the sampled loop's) is the
-/// same RK4 step taken as a precomputed affine map ([`Rk4Map`]), with TL at the stage times by
+/// same RK4 step taken as a precomputed affine map (`Rk4Map`), with TL at the stage times by
 /// exact angle addition on that grid ([`SineGrid`]) instead of a libm `sin` each. It agrees
 /// with the general step to round-off (`advance_is_rk4_of_the_derivative_on_every_path`). It
 /// pays on the sampled sweeps' 1e-5 s cases: a sampled LQR tick takes 747 instructions with

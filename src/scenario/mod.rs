@@ -5,7 +5,7 @@
 //! converted here, at the edge. Every field and its default is documented on its struct
 //! ([`spec`]); a file may omit any field that has a default. Unknown fields are errors.
 //!
-//! The jobs are split by file: [`spec`] (the schema), [`resolve`] (checking a spec and building
+//! The jobs are split by file: [`spec`] (the schema), `resolve` (checking a spec and building
 //! the runtime objects), [`factory`] (plants and controllers from a resolved scenario),
 //! [`files`] (embedded scenarios, file discovery, TOML error locations), and this module (the
 //! resolved [`Scenario`], its re-targeting to another plant, and running it).

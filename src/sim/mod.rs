@@ -7,7 +7,7 @@
 //! 1. sample the plant: x_k = x(t_k) (the exact state, or with [`SimConfig::sensors`] its
 //!    measurement: encoders, noise, estimated velocities, [`sensors`]);
 //! 2. the controller computes u_k (one input per stage) from (x_k, r(t_k), z_k) (each stage's
-//!    r(t_k) from a [`TickSampler`]);
+//!    r(t_k) from a [`TickSampler`](crate::reference::TickSampler));
 //! 3. saturate (if the scenario turns saturation on), then with [`SimConfig::actuator`]
 //!    quantize by the DAC and delay by whole periods, to get the applied input;
 //! 4. record (metrics at every tick, the trajectory every `record_every`-th tick);
@@ -19,7 +19,7 @@
 //!
 //! The recorded u_k is therefore exactly the input held over [t_k, t_k + T].
 //!
-//! # Continuous coupling (plants with an explicit ODE: [`OdePlant`])
+//! # Continuous coupling (plants with an explicit ODE: [`OdePlant`](crate::plant::OdePlant))
 //! Plant and controller states form one ODE, integrated by RK4 with step T/substeps; the control
 //! law (and saturation) is evaluated at every RK4 stage. This is the continuous-time system the
 //! paper simulates; the sampled loop tends to it as T → 0.

@@ -46,7 +46,7 @@ impl StageTrace {
 pub struct Trajectory {
     pub t: Vec<f64>,
     pub stages: Vec<StageTrace>,
-    /// Tip position x, y, z (m, world frame), when a [`TaskSpace`] was given.
+    /// Tip position x, y, z (m, world frame), when a [`TaskSpace`](crate::plant::TaskSpace) was given.
     pub tip: Option<[Vec<f64>; 3]>,
 }
 
@@ -82,7 +82,7 @@ pub struct RunOutput {
     /// Each stage's metrics.
     pub stage_metrics: Vec<Metrics>,
     /// max over the ticks of |tip − tip of the reference configuration| (m), when the run has a
-    /// [`TaskSpace`] and a reference.
+    /// [`TaskSpace`](crate::plant::TaskSpace) and a reference.
     pub max_tip_error: Option<f64>,
     pub stopped: Option<Error>,
     /// Band widths (ε1, ε2) of each stage's sliding variables, if the controller has them.
@@ -94,9 +94,9 @@ pub struct RunOutput {
     /// The contact episodes with end stops (rapier plant with `[[plant.end_stops]]`; `None`
     /// otherwise), and how many more episodes were not kept.
     pub contacts: Option<(Vec<crate::plant::ContactEvent>, u64)>,
-    /// The controller's name ([`Controller::name`]).
+    /// The controller's name ([`Controller::name`](crate::control::Controller::name)).
     pub controller: String,
-    /// The controller's law and tuning ([`Controller::describe`]), for reports.
+    /// The controller's law and tuning ([`Controller::describe`](crate::control::Controller::describe)), for reports.
     pub description: crate::control::Description,
 }
 

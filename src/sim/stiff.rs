@@ -9,7 +9,7 @@
 //!   itself, when the law offers them ([`Controller::surface_coordinates`]; ṡ = ż_k + φ̇);
 //! - **domain**: an evaluation with some |s| ≥ ε is outside f's domain; Newton stays inside and a
 //!   step leaving it is rejected, as is a step that closes a band's gap by more than half
-//!   ([`Coords::gap_step_ok`]);
+//!   (`Coords::gap_step_ok`);
 //! - **segments**: it stops at every jump of a reference ([`Reference::next_jump`]: the raw
 //!   square's switches) and restarts there in local time τ = t − t_start, its last stage
 //!   before the jump seeing the reference's left limit ([`Reference::sample_left`]);
@@ -38,7 +38,7 @@ use crate::numerics::radau::{Radau5, RadauConfig, RadauError, RadauStats, NODES}
 use crate::plant::OdePlant;
 use crate::reference::{RefSample, Reference};
 
-/// The step below which [`Coords::gap_step_ok`] accepts any gap change: 1e-18 s, a thousandth
+/// The step below which `Coords::gap_step_ok` accepts any gap change: 1e-18 s, a thousandth
 /// of the fastest slam seen on the paper's loop (about 1e-15 s for the gap to fall to its
 /// quasi-steady 1e-11), so the rule never stalls the integrator.
 pub const GAP_STEP_FLOOR: f64 = 1e-18;

@@ -79,7 +79,7 @@ pub struct Results {
     pub status: Vec<u8>,
     /// The axis labels of each row (only the failures keep theirs: see `failures`).
     pub failures: Vec<(u64, Vec<String>, String, String)>,
-    /// metrics[m][row].
+    /// `metrics[m][row]`: metric m of row `row`.
     pub metrics: Vec<Vec<f64>>,
 }
 

@@ -31,7 +31,7 @@ pub fn percentile(v: &mut [f64], p: f64) -> f64 {
 }
 
 /// How the summary groups the rows of a sweep with draws: by grid point when there are at
-/// most [`MAX_GROUPS`], else all together. Returns the group of each grid point and the labels.
+/// most `MAX_GROUPS`, else all together. Returns the group of each grid point and the labels.
 pub fn groups(layout: &Layout) -> (Vec<usize>, Vec<String>) {
     let g = layout.grid_points;
     if g == 1 || g > MAX_GROUPS {

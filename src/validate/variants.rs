@@ -57,7 +57,7 @@ pub const VARIANT_STEPS: [f64; 3] = [1e-3, 1e-4, 1e-5];
 pub const VARIANT_CHAIN_DURATION: f64 = 2.0;
 
 /// Runs every variant of [`variants`] on the SRV02's open-loop cases and on the chains (over
-/// [`VARIANT_CHAIN_DURATION`]) at [`VARIANT_STEPS`], against the analytic reference at the same
+/// `VARIANT_CHAIN_DURATION`) at [`VARIANT_STEPS`], against the analytic reference at the same
 /// held input (as in the open-loop validation).
 pub fn variant_study(progress: bool) -> Result<Vec<VariantRow>> {
     let mut open = open_loop_scenarios()?;

@@ -10,8 +10,8 @@
 //! yj = θj + αj the angle of link j relative to link j−1 (the 4N-vector x is stage-major, so
 //! N = 1 is exactly the SRV02's x = [y, ẏ, θ, θ̇]). rapier builds the generalized mass matrix
 //! M(q) = Σ_b J_bᵀ diag(m_b 1₃, I_b) J_b (kg m²) from every body's mass, centre of mass and inertia
-//! tensor ([`BodyDesc`], from the URDF `<inertial>`s or built in code) and the joint frames
-//! ([`JointDesc`]: `<origin>`, `<axis>`), plus the armature Kg,j²·Jm,j (reflected rotor inertia,
+//! tensor ([`BodyDesc`](crate::model::BodyDesc), from the URDF `<inertial>`s or built in code) and the joint frames
+//! ([`JointDesc`](crate::model::JointDesc): `<origin>`, `<axis>`), plus the armature Kg,j²·Jm,j (reflected rotor inertia,
 //! kg m², [`crate::model::MotorDesc::armature`]) on the diagonal entry of each motor DoF θj. rapier adds the
 //! Coriolis, centripetal and gyroscopic terms and gravity (`ArmDescription::gravity`, m/s², world
 //! frame) on every body. The generalized forces (N m) of stage j are

@@ -45,7 +45,7 @@ impl Default for SmdGains {
     }
 }
 
-/// The poles of the estimator's forward-Euler recursion ([`smd_step`]) at period T (s),
+/// The poles of the estimator's forward-Euler recursion (`smd_step`) at period T (s),
 /// linearised about so = 0 (atan(γo so) ≈ γo so): [1 − ko γo T, 1 − T/τo] (dimensionless).
 /// The recursion is triangular (η does not depend on v), so these are its eigenvalues, and it
 /// is stable iff both lie in (−1, 1): 0 < ko γo T < 2 and τo > T/2. For ko γo T < 2 the η

@@ -9,15 +9,15 @@
 //! ```
 //! θ, α: the true motor and flex angles (rad); counts: the encoder's counts per revolution
 //! (Quanser's SRV02 and flexible-joint encoders: 4096 in quadrature, 8192 with the
-//! high-resolution option; [`quantize`]); n: independent zero-mean Gaussian noise of standard
+//! high-resolution option; [`quantize`](mod@quantize)); n: independent zero-mean Gaussian noise of standard
 //! deviation σ (rad), one pair per (seed, k, stage) from a counter-based generator
 //! ([`normal_pair`]), so a run's noise does not depend on threads or on what else runs. The
 //! velocities the controller gets are
 //! - `exact`: the true θ̇, α̇ (the paper's assumption);
 //! - `filtered`: the filtered difference of Quanser's courseware, Tustin at the period
-//!   ([`estimators::filter_step`]);
+//!   (`estimators::filter_step`);
 //! - `smd`: the paper's sliding mode differentiator (Eq. 46; `docs/CONTROLLER.md` §3, C6) on
-//!   each measured angle, forward Euler at the period ([`estimators::smd_step`], [`SmdGains`]).
+//!   each measured angle, forward Euler at the period (`estimators::smd_step`, [`SmdGains`]).
 //!
 //! Both estimators start at rest on the first measurement y_0 (v_0 = 0; the filter's last
 //! value and the differentiator's η at y_0). The controller gets
@@ -47,10 +47,10 @@ pub enum VelocityEstimate {
     /// The true rates (no estimation).
     Exact,
     /// The filtered difference ωc s/(s + ωc), Tustin at the period
-    /// ([`estimators::filter_step`]).
+    /// (`estimators::filter_step`).
     Filtered,
     /// The paper's sliding mode differentiator on each measured angle, forward Euler at the
-    /// period ([`estimators::smd_step`], [`SmdGains`]).
+    /// period (`estimators::smd_step`, [`SmdGains`]).
     Smd,
 }
 

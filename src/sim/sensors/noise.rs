@@ -13,7 +13,7 @@ pub const NOISE_BLOCK: u64 = 1024;
 /// keyed by (seed, ⌊tick / NOISE_BLOCK⌋, channel), each pair by Box–Muller
 /// ([`SplitMix64::normal_pair`], whose doc gives the source). The same triple always gives
 /// the same pair. This function replays the block from its start; a run draws the block's
-/// pairs one after the other ([`NoiseStream`]).
+/// pairs one after the other (`NoiseStream`).
 pub fn normal_pair(seed: u64, tick: u64, channel: u64) -> [f64; 2] {
     NoiseStream::default().pair(seed, tick, channel)
 }
