@@ -26,8 +26,9 @@ pub const SCENARIOS: &[(&str, &str)] = embed![
     "scenarios/openloop_sine_tl.toml",
     "scenarios/nlink/openloop_2dsfl.toml",
     "scenarios/nlink/openloop_chain4_vertical.toml",
-    // The rest of the shipped single-file scenarios, for `Scenario::builtin` (and Python's
-    // `flexarm.Scenario.builtin`), which run away from the project folder.
+    // The baselines', the as-printed, the hardware and the N-stage scenarios, for
+    // `Scenario::builtin` (and Python's `flexarm.Scenario.builtin`), which run away from the
+    // project folder.
     "scenarios/paper_sine_raw.toml",
     "scenarios/paper_square_raw.toml",
     "scenarios/paper_sine_raw_stiff.toml",
