@@ -601,3 +601,32 @@ fn a_registered_user_law_runs_in_a_sweep_beside_the_builtin_ones() {
     let e = Sweep::from_file(&file).err().expect("refused");
     assert!(e.to_string().contains("controller.name") && e.to_string().contains("my_lqr"), "{e}");
 }
+
+/// A sweep file that is not there and `-j 0` are usage errors (exit 2) that say what to give;
+/// `merge` reports what it merged, not a time (it runs nothing).
+#[test]
+fn missing_sweep_file_and_zero_jobs_are_usage_errors() {
+    let dir = scratch("usage");
+    let missing = dir.join("no_such_sweep.toml");
+    let o = flexarm(&["sweep", s(&missing), "-o", s(&dir), "-q"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("no_such_sweep.toml") && err.contains("no such file"), "{err}");
+    let file = sweep_file(&dir, "tiny", "[set.timing]\nduration_s = 0.01\n[[axis]]\nfield = \"plant.stiffness_scale\"\nvalues = [1.0]\n");
+    let o = flexarm(&["-j", "0", "sweep", s(&file), "-o", s(&dir), "-q"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--jobs 0"), "{err}");
+    let o = flexarm(&["sweep", s(&file), "--shard", "0/1", "-o", s(&dir.join("sh")), "-q", "--no-plots"]);
+    ok(&o);
+    let shards: Vec<String> = std::fs::read_dir(dir.join("sh"))
+        .unwrap()
+        .map(|e| e.unwrap().path().display().to_string())
+        .collect();
+    let mut args = vec!["sweep", "-o", s(&dir), "-q", "--no-plots", "merge"];
+    args.extend(shards.iter().map(String::as_str));
+    let o = flexarm(&args);
+    ok(&o);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("merged 1 shard folder(s): 1 cases") && !out.contains(" s;"), "{out}");
+}

@@ -310,8 +310,14 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
         ));
     }
     if let Some(j) = cli.common.jobs {
+        if j == 0 {
+            return Err(Error::Usage(
+                "--jobs 0: give the number of worker threads, at least 1 (default: one per core)"
+                    .into(),
+            ));
+        }
         rayon::ThreadPoolBuilder::new()
-            .num_threads(j.max(1))
+            .num_threads(j)
             .build_global()
             .map_err(|e| Error::Usage(format!("--jobs {j}: {e}")))?;
     }
@@ -523,9 +529,24 @@ fn run_sweep(args: &SweepArgs, arms: &Arc<ArmCache>, common: &Common) -> Result<
     let start = std::time::Instant::now();
     let outcome = match (&args.merge, &args.file) {
         (Some(SweepCommand::Merge { dirs }), _) => {
-            sweep::merge(dirs, &common.out, !common.no_plots)?
+            let outcome = sweep::merge(dirs, &common.out, !common.no_plots)?;
+            // Merging runs nothing: no time to report.
+            println!(
+                "merged {} shard folder(s): {} cases ({} not ok); results: {}",
+                dirs.len(),
+                outcome.rows,
+                outcome.not_ok,
+                outcome.dir.display()
+            );
+            return Ok(ExitCode::SUCCESS);
         }
         (None, Some(file)) => {
+            if !file.is_file() {
+                return Err(Error::Usage(format!(
+                    "sweep: {}: no such file; give a sweep file (TOML, e.g. scenarios/sweeps/short_cases.toml)",
+                    file.display()
+                )));
+            }
             let sw = Sweep::from_file_in(file, arms)?;
             let opts = SweepOptions {
                 shard: args
