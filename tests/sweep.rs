@@ -198,12 +198,12 @@ fn shards_run_as_processes_merge_to_the_unsharded_run() {
 fn bad_sweeps_exit_2_naming_the_field_before_writing_anything() {
     let dir = scratch("bad");
     let axis = |a: &str| format!("[set.timing]\nduration_s = 0.01\n[[axis]]\n{a}\n");
-    let cases: [(&str, String, &[&str], &[&str]); 6] = [
+    let cases: [(&str, String, &[&str], &[&str]); 7] = [
         (
             "unknown_field",
             axis("field = \"plant.stiffnes_scale\"\nvalues = [1.0]"),
             &[],
-            &["axis[0] (plant.stiffnes_scale)", "unknown field `stiffnes_scale`"],
+            &["axis[0] (plant.stiffnes_scale)", "unknown field `stiffnes_scale`", "fix the axis's field"],
         ),
         (
             "empty_axis",
@@ -222,6 +222,12 @@ fn bad_sweeps_exit_2_naming_the_field_before_writing_anything() {
             axis("field = \"timing.period_s\"\nrange = { from = 0.0, to = 1e-3, steps = 3, scale = \"log\" }"),
             &[],
             &["axis[0] (timing.period_s)", "both ends must be > 0"],
+        ),
+        (
+            "negative_samples",
+            format!("samples = -3\nseed = 1\n{}", axis("field = \"plant.stiffness_scale\"\ndraw = { dist = \"uniform\", low = 0.8, high = 1.2 }")),
+            &[],
+            &["samples (line", "expected a whole number ≥ 0"],
         ),
         (
             "shard",

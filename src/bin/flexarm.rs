@@ -41,16 +41,18 @@ struct Cli {
 
 #[derive(Args, Clone)]
 struct Common {
-    /// Folder for the results (created if missing).
+    /// Folder for the results (created if missing). For `arm`: the file to write (without it,
+    /// standard output).
     #[arg(long, short, global = true, default_value = "results")]
     out: PathBuf,
-    /// Do not write PNG plots (faster; CSV and JSON are still written).
+    /// Do not write PNG plots (faster; CSV and JSON are still written); run, compare, sweep,
+    /// validate.
     #[arg(long, global = true)]
     no_plots: bool,
     /// No progress bars.
     #[arg(long, short, global = true)]
     quiet: bool,
-    /// Worker threads for parallel runs (default: one per core).
+    /// Worker threads for parallel runs (default: one per core); run, compare, sweep, validate.
     #[arg(long, short = 'j', global = true)]
     jobs: Option<usize>,
     /// The most integration steps one run may take, for every scenario of run, compare and

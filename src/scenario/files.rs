@@ -23,7 +23,18 @@ pub fn toml_error(text: &str, source: &str, e: &toml::de::Error) -> Error {
             None => format!("line {l}"),
         }
     });
-    Error::scenario(source, &field, e.message().trim().to_string())
+    Error::scenario(source, &field, plain_words(e.message().trim()))
+}
+
+/// serde's type names in a TOML error in words a scenario's author reads (`expected u64` →
+/// `expected a whole number ≥ 0`).
+pub fn plain_words(message: &str) -> String {
+    let mut m = message.to_string();
+    for t in ["u64", "u32", "usize", "u16", "u8"] {
+        m = m.replace(&format!("expected {t}"), "expected a whole number ≥ 0");
+    }
+    m.replace("expected f64", "expected a number")
+        .replace("expected i64", "expected a whole number")
 }
 
 /// Collects scenario files: files as given, folders expanded to their `*.toml` (sorted).

@@ -170,6 +170,15 @@ pub fn check_scenarios(base: &Base, layout: &Layout, source: &str) -> Result<Vec
             };
             base.scenario(t, &desc).map_err(|e| match what {
                 Check::Base => Error::scenario(source, "base", e.to_string()),
+                // An unknown field is the axis's `field`, not its value: say which to fix.
+                Check::Value(i, _) if e.to_string().contains("unknown field") => Error::scenario(
+                    source,
+                    &axes[i].name(i),
+                    format!(
+                        "field '{}' is not a scenario field: {e}; fix the axis's field (scenarios/README.md lists them)",
+                        axes[i].field
+                    ),
+                ),
                 Check::Value(i, label) => Error::scenario(
                     source,
                     &axes[i].name(i),
