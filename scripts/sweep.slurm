@@ -2,8 +2,9 @@
 # A flexarm sweep as a Slurm job array: array task K of N runs shard K/N (the cases k with
 # k mod N = K) into OUT/<name>.shard-K-of-N/. After the array, merge the shards:
 #
+#   export FLEXARM=$PWD/target/release/flexarm     # a job does not see your shell's PATH
 #   jid=$(sbatch --parsable --array=0-15 scripts/sweep.slurm scenarios/sweeps/monte_carlo.toml results/shards)
-#   sbatch --dependency=afterok:$jid --wrap "flexarm sweep -o results merge results/shards/monte_carlo.shard-*"
+#   sbatch --dependency=afterok:$jid --wrap "$FLEXARM sweep -o results merge results/shards/monte_carlo.shard-*-of-16"
 #
 # The array must be 0-based and contiguous (--array=0-(N-1)); N is taken from it. Each task
 # uses the CPUs Slurm gives it (--cpus-per-task, default below). FLEXARM names the binary

@@ -54,6 +54,11 @@ pub fn set_path(
         table.insert(first.clone(), v);
         return Ok(());
     }
+    if let (false, Some(Seg::Index(i))) = (table.contains_key(first), rest.first()) {
+        return Err(format!(
+            "{first}[{i}]: the base scenario has no {first}, so it has no entry {i} to set; give the whole array instead (field = \"{first}\", values = [[…], …])"
+        ));
+    }
     let next = table
         .entry(first.clone())
         .or_insert_with(|| toml::Value::Table(toml::Table::new()));
@@ -74,6 +79,11 @@ fn set_in(
             if rest.is_empty() {
                 t.insert(k.clone(), v);
                 return Ok(());
+            }
+            if let (false, Some(Seg::Index(i))) = (t.contains_key(k), rest.first()) {
+                return Err(format!(
+                    "{at}.{k}[{i}]: the base scenario has no {at}.{k}, so it has no entry {i} to set; give the whole array instead (field = \"{at}.{k}\", values = [[…], …])"
+                ));
             }
             t.entry(k.clone())
                 .or_insert_with(|| toml::Value::Table(toml::Table::new()))
@@ -154,6 +164,13 @@ mod tests {
         );
         let e = set_path(&mut t, &p("reference.x"), 0.into()).unwrap_err();
         assert!(e.contains("reference.x") && e.contains("array"), "{e}");
+        // An entry of an array the base does not have: say so, and how to set the whole array
+        // (not that an empty table is "not an array").
+        for f in ["plant.payload_deg[0]", "disturbances[1]"] {
+            let e = set_path(&mut t, &p(f), 0.into()).unwrap_err();
+            assert!(e.contains("has no") && e.contains("whole array"), "{f}: {e}");
+        }
+        assert_eq!(t, want, "a refused path changes nothing");
         assert!(parse_path("a..b").is_err() && parse_path("a[x]").is_err());
     }
 }
