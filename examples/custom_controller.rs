@@ -78,12 +78,18 @@ fn main() -> flexarm::Result<()> {
         plots: true,
     };
     let (results, files) = compare::compare(&set, "results/custom".as_ref(), &opts)?;
-    println!("{:<16} {:<14} {:>14} {:>14}", "scenario", "controller", "rms e1 (deg)", "max |Vm| (V)");
+    println!(
+        "{:<16} {:<14} {:>14} {:>14}",
+        "scenario", "controller", "rms e1 (deg)", "max |Vm| (V)"
+    );
     for r in &results {
         let m = &r.output.metrics;
         println!(
             "{:<16} {:<14} {:>14.5} {:>14.3}",
-            r.planned.scenario, set.controllers[r.planned.controller].label, m.rms_e1_deg, m.max_abs_vm
+            r.planned.scenario,
+            set.controllers[r.planned.controller].label,
+            m.rms_e1_deg,
+            m.max_abs_vm
         );
     }
     if let Some(report) = files.iter().find(|f| f.ends_with("report.md")) {

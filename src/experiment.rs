@@ -156,6 +156,12 @@ impl Outcome {
     /// Writes the folder `flexarm run` writes (scenario.toml, trajectory.csv, metrics.json,
     /// the plots when `plots`) into `dir`, replacing it whole; returns the files.
     pub fn write(&self, dir: &Path, plots: bool) -> Result<Vec<PathBuf>> {
-        report::write_run(dir, &self.scenario, self.scenario.plant_name(), &self.output, plots)
+        report::write_run(
+            dir,
+            &self.scenario,
+            self.scenario.plant_name(),
+            &self.output,
+            plots,
+        )
     }
 }

@@ -309,15 +309,41 @@ fn baseline_scenario_files_hold_the_default_gains() {
 fn flat_surface_gains_reach_the_flattened_struct() {
     use flexarm::control::{ClassicalIsmcGains, SuperTwistingGains, SurfaceGains};
     let c: ClassicalIsmcGains = toml::from_str("c1 = 20\nk1 = 2.5\n").unwrap();
-    let want = SurfaceGains { c1: 20.0, ..SurfaceGains::default() };
-    assert_eq!(c, ClassicalIsmcGains { surface: want, k1: 2.5, ..Default::default() });
+    let want = SurfaceGains {
+        c1: 20.0,
+        ..SurfaceGains::default()
+    };
+    assert_eq!(
+        c,
+        ClassicalIsmcGains {
+            surface: want,
+            k1: 2.5,
+            ..Default::default()
+        }
+    );
     let t: SuperTwistingGains = toml::from_str("ko = 500.0\nb2 = 900.0\n").unwrap();
-    let want = SurfaceGains { ko: 500.0, ..SurfaceGains::default() };
-    assert_eq!(t, SuperTwistingGains { surface: want, b2: 900.0, ..Default::default() });
+    let want = SurfaceGains {
+        ko: 500.0,
+        ..SurfaceGains::default()
+    };
+    assert_eq!(
+        t,
+        SuperTwistingGains {
+            surface: want,
+            b2: 900.0,
+            ..Default::default()
+        }
+    );
     // and they are written back flat, in the order of the table
     let text = toml::to_string(&ClassicalIsmcGains::default()).unwrap();
-    let keys: Vec<&str> = text.lines().map(|l| l.split(" =").next().unwrap()).collect();
-    assert_eq!(keys, ["c1", "c2", "c3", "c4", "ko", "gamma_o", "tau_o", "k1", "k2", "phi1", "phi2"]);
+    let keys: Vec<&str> = text
+        .lines()
+        .map(|l| l.split(" =").next().unwrap())
+        .collect();
+    assert_eq!(
+        keys,
+        ["c1", "c2", "c3", "c4", "ko", "gamma_o", "tau_o", "k1", "k2", "phi1", "phi2"]
+    );
 }
 
 /// Bad controller input is an error naming the file and the field, never a panic.

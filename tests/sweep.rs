@@ -583,7 +583,11 @@ fn a_registered_user_law_runs_in_a_sweep_beside_the_builtin_ones() {
                 .map_err(|e| flexarm::Error::Failed(e.to_string()))?,
         ))
     });
-    let arms = Arc::new(ArmCache::new(ResolveOptions::default()).unwrap().with_law("my_lqr", law));
+    let arms = Arc::new(
+        ArmCache::new(ResolveOptions::default())
+            .unwrap()
+            .with_law("my_lqr", law),
+    );
     let sw = Sweep::from_file_in(&file, &arms).unwrap();
     let opts = SweepOptions {
         progress: false,
@@ -592,7 +596,11 @@ fn a_registered_user_law_runs_in_a_sweep_beside_the_builtin_ones() {
     };
     sweep::run::run(&sw, &dir, &opts).unwrap();
     let csv = std::fs::read_to_string(dir.join("user_law/results.csv")).unwrap();
-    let rows: Vec<Vec<&str>> = csv.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
     assert_eq!(rows.len(), 4);
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     let rms = header.iter().position(|h| *h == "rms_e1_deg").unwrap();
@@ -605,7 +613,10 @@ fn a_registered_user_law_runs_in_a_sweep_beside_the_builtin_ones() {
     }
     // Without the registration the same file is refused, naming the field.
     let e = Sweep::from_file(&file).err().expect("refused");
-    assert!(e.to_string().contains("controller.name") && e.to_string().contains("my_lqr"), "{e}");
+    assert!(
+        e.to_string().contains("controller.name") && e.to_string().contains("my_lqr"),
+        "{e}"
+    );
 }
 
 /// A sweep file that is not there and `-j 0` are usage errors (exit 2) that say what to give;
@@ -617,13 +628,25 @@ fn missing_sweep_file_and_zero_jobs_are_usage_errors() {
     let o = flexarm(&["sweep", s(&missing), "-o", s(&dir), "-q"]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("no_such_sweep.toml") && err.contains("no such file"), "{err}");
+    assert!(
+        err.contains("no_such_sweep.toml") && err.contains("no such file"),
+        "{err}"
+    );
     let file = sweep_file(&dir, "tiny", "[set.timing]\nduration_s = 0.01\n[[axis]]\nfield = \"plant.stiffness_scale\"\nvalues = [1.0]\n");
     let o = flexarm(&["-j", "0", "sweep", s(&file), "-o", s(&dir), "-q"]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("--jobs 0"), "{err}");
-    let o = flexarm(&["sweep", s(&file), "--shard", "0/1", "-o", s(&dir.join("sh")), "-q", "--no-plots"]);
+    let o = flexarm(&[
+        "sweep",
+        s(&file),
+        "--shard",
+        "0/1",
+        "-o",
+        s(&dir.join("sh")),
+        "-q",
+        "--no-plots",
+    ]);
     ok(&o);
     let shards: Vec<String> = std::fs::read_dir(dir.join("sh"))
         .unwrap()
@@ -634,5 +657,8 @@ fn missing_sweep_file_and_zero_jobs_are_usage_errors() {
     let o = flexarm(&args);
     ok(&o);
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.contains("merged 1 shard folder(s): 1 cases") && !out.contains(" s;"), "{out}");
+    assert!(
+        out.contains("merged 1 shard folder(s): 1 cases") && !out.contains(" s;"),
+        "{out}"
+    );
 }

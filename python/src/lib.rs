@@ -100,7 +100,9 @@ fn json_to_py(py: Python<'_>, v: &serde_json::Value) -> PyResult<Py<PyAny>> {
         serde_json::Value::Bool(b) => PyBool::new(py, *b).to_owned().into_any().unbind(),
         serde_json::Value::Number(n) => match n.as_i64() {
             Some(i) if n.is_i64() => i.into_pyobject(py)?.into_any().unbind(),
-            _ => PyFloat::new(py, n.as_f64().unwrap_or(f64::NAN)).into_any().unbind(),
+            _ => PyFloat::new(py, n.as_f64().unwrap_or(f64::NAN))
+                .into_any()
+                .unbind(),
         },
         serde_json::Value::String(s) => PyString::new(py, s).into_any().unbind(),
         other => PyString::new(py, &other.to_string()).into_any().unbind(),
@@ -246,7 +248,11 @@ impl PyLaw {
 
     fn keep(&self, e: PyErr) -> String {
         let msg = Python::attach(|py| {
-            let name = e.get_type(py).name().map(|n| n.to_string()).unwrap_or_default();
+            let name = e
+                .get_type(py)
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_default();
             format!("{name}: {}", e.value(py))
         });
         let mut slot = self.raised.lock().unwrap_or_else(|p| p.into_inner());
@@ -277,7 +283,10 @@ impl DigitalController for PyLaw {
     fn step(&mut self, t: f64, x: &[f64], r: &[RefSample], u: &mut [f64]) -> Result<(), String> {
         let n = self.n;
         let res = Python::attach(|py| -> PyResult<()> {
-            let ret = self.obj.bind(py).call_method1("step", Self::args(py, t, x, r)?)?;
+            let ret = self
+                .obj
+                .bind(py)
+                .call_method1("step", Self::args(py, t, x, r)?)?;
             if let Ok(v) = ret.extract::<f64>() {
                 if n == 1 && !ret.is_instance_of::<PyString>() {
                     u[0] = v;
@@ -292,7 +301,11 @@ impl DigitalController for PyLaw {
                         return Err(bad(format!(
                             "step() returned a {}: return a float{} (the input, V)",
                             ret.get_type().name()?,
-                            if n == 1 { "" } else { " or an array of one float per stage" }
+                            if n == 1 {
+                                ""
+                            } else {
+                                " or an array of one float per stage"
+                            }
                         )))
                     }
                 },
@@ -406,7 +419,11 @@ impl RunResult {
             "RunResult(scenario='{}', controller='{}', completed={})",
             self.outcome.scenario.spec.name,
             self.outcome.output.controller,
-            if self.outcome.completed() { "True" } else { "False" }
+            if self.outcome.completed() {
+                "True"
+            } else {
+                "False"
+            }
         )
     }
 }
@@ -451,7 +468,9 @@ fn run(
         });
     }
     let outcome = py.detach(|| exp.run()).map_err(err)?;
-    let stop = outcome.stop_reason().unwrap_or_else(|| "the run".to_string());
+    let stop = outcome
+        .stop_reason()
+        .unwrap_or_else(|| "the run".to_string());
     reraise(py, &raised, &stop)?;
     if let Some(dir) = out {
         py.detach(|| outcome.write(&dir, plots)).map_err(err)?;
@@ -461,7 +480,12 @@ fn run(
 
 /// A Python controller as one run's law: a deep copy of `obj` (so that runs in parallel never
 /// share its state), named as `run` names it.
-fn py_law_for_run(obj: &Py<PyAny>, name: &str, n: usize, raised: &Arc<Mutex<Option<PyErr>>>) -> flexarm::Result<PyLaw> {
+fn py_law_for_run(
+    obj: &Py<PyAny>,
+    name: &str,
+    n: usize,
+    raised: &Arc<Mutex<Option<PyErr>>>,
+) -> flexarm::Result<PyLaw> {
     let copy = Python::attach(|py| -> PyResult<Py<PyAny>> {
         let copy = py.import("copy")?.call_method1("deepcopy", (obj.bind(py),))?;
         Ok(copy.unbind())
@@ -530,9 +554,9 @@ fn compare(
         match law_of(Some(&c))? {
             Law::Own => return Err(bad(format!("controllers['{label}']: None is not a law"))),
             Law::Table(t) => {
-                let spec = t
-                    .try_into()
-                    .map_err(|e: toml::de::Error| bad(format!("controllers['{label}']: {}", e.message().trim())))?;
+                let spec = t.try_into().map_err(|e: toml::de::Error| {
+                    bad(format!("controllers['{label}']: {}", e.message().trim()))
+                })?;
                 specs.push((Some(label), spec));
             }
             Law::Python(obj) => users.push((label, obj)),
@@ -564,7 +588,9 @@ fn compare(
         progress: false,
         plots,
     };
-    let (results, _files) = py.detach(|| flexarm::compare::compare(&set, &out, &opts)).map_err(err)?;
+    let (results, _files) = py
+        .detach(|| flexarm::compare::compare(&set, &out, &opts))
+        .map_err(err)?;
     reraise(py, &raised, "its runs stopped; the report marks them")?;
     results
         .iter()
@@ -574,7 +600,10 @@ fn compare(
             d.set_item("plant", r.planned.plant)?;
             d.set_item("controller", &set.controllers[r.planned.controller].label)?;
             d.set_item("completed", r.output.stopped.is_none())?;
-            d.set_item("stop_reason", r.output.stopped.as_ref().map(|e| e.to_string()))?;
+            d.set_item(
+                "stop_reason",
+                r.output.stopped.as_ref().map(|e| e.to_string()),
+            )?;
             for (k, v) in r.entries() {
                 d.set_item(k, json_to_py(py, &v)?)?;
             }
@@ -628,7 +657,10 @@ fn rollout(
     });
     let outcomes = outcomes.map_err(err)?;
     reraise(py, &raised, "the runs it stopped say where")?;
-    Ok(outcomes.into_iter().map(|outcome| RunResult { outcome }).collect())
+    Ok(outcomes
+        .into_iter()
+        .map(|outcome| RunResult { outcome })
+        .collect())
 }
 
 /// sweep(file, laws=None, out="results", plots=False, threads=None) → the results folder:
@@ -686,7 +718,11 @@ fn sweep(
             })
         })
         .map_err(err)?;
-    reraise(py, &raised, "the cases it stopped are rows with status 'stopped' in results.csv")?;
+    reraise(
+        py,
+        &raised,
+        "the cases it stopped are rows with status 'stopped' in results.csv",
+    )?;
     Ok(out.join(name).display().to_string())
 }
 
@@ -704,8 +740,8 @@ impl Arm {
     /// Arm.from_urdf(path): loads a URDF file.
     #[staticmethod]
     fn from_urdf(path: PathBuf) -> PyResult<Self> {
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| bad(format!("{}: {e}", path.display())))?;
+        let text =
+            std::fs::read_to_string(&path).map_err(|e| bad(format!("{}: {e}", path.display())))?;
         let desc = ArmDescription::from_file(&path).map_err(err)?;
         Ok(Arm {
             desc,
@@ -722,7 +758,11 @@ impl Arm {
         let plane = match plane {
             None | Some("horizontal") => Plane::Horizontal,
             Some("vertical") => Plane::Vertical,
-            Some(p) => return Err(bad(format!("plane '{p}': give \"horizontal\" or \"vertical\""))),
+            Some(p) => {
+                return Err(bad(format!(
+                    "plane '{p}': give \"horizontal\" or \"vertical\""
+                )))
+            }
         };
         let p = match (name, stages) {
             ("srv02", None) => Preset::Srv02,
@@ -730,7 +770,9 @@ impl Arm {
             ("chain", Some(n)) => Preset::Chain { stages: n, plane },
             ("chain", None) => return Err(bad("preset 'chain': give stages=N (1 … 64)")),
             ("srv02" | "quanser_2dsfl", Some(_)) => {
-                return Err(bad(format!("preset '{name}' has a fixed stage count; stages= is for \"chain\"")))
+                return Err(bad(format!(
+                    "preset '{name}' has a fixed stage count; stages= is for \"chain\""
+                )))
             }
             (other, _) => {
                 return Err(bad(format!(
@@ -821,12 +863,28 @@ fn derivative_of(a: &mut Analytic, t: f64, x: &[f64], u: &[f64]) -> Vec<f64> {
     }
 }
 
+/// The input u as one float per stage (V): a float for one stage, else a sequence of `n`
+/// finite floats.
+fn inputs(u: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<f64>> {
+    let u: Vec<f64> = match u.extract::<f64>() {
+        Ok(v) => vec![v],
+        Err(_) => u
+            .extract::<Vec<f64>>()
+            .map_err(|_| bad("u: give a float or one float per stage (V)"))?,
+    };
+    finite("u", &u, n)?;
+    Ok(u)
+}
+
 fn finite(name: &str, v: &[f64], len: usize) -> PyResult<()> {
     if v.len() != len {
         return Err(bad(format!("{name}: {} values given, {len} expected (4 per stage: y, ẏ, θ, θ̇ for x; one per stage for u)", v.len())));
     }
     if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-        return Err(bad(format!("{name}[{i}] = {}: must be a finite number", v[i])));
+        return Err(bad(format!(
+            "{name}[{i}] = {}: must be a finite number",
+            v[i]
+        )));
     }
     Ok(())
 }
@@ -845,23 +903,13 @@ impl Plant {
         let n = arm.desc.n_stages();
         let (plant, analytic): (Box<dyn PlantTrait>, _) = match plant_kind(kind)? {
             PlantKind::Analytic => match analytic_of(&arm.desc, substeps)? {
-                Analytic::Four(p) => (
-                    Box::new(p.clone()),
-                    Some(Mutex::new(Analytic::Four(p))),
-                ),
-                Analytic::Chain(p) => (
-                    Box::new(p.clone()),
-                    Some(Mutex::new(Analytic::Chain(p))),
-                ),
+                Analytic::Four(p) => (Box::new(p.clone()), Some(Mutex::new(Analytic::Four(p)))),
+                Analytic::Chain(p) => (Box::new(p.clone()), Some(Mutex::new(Analytic::Chain(p)))),
             },
             PlantKind::Rapier => (
                 Box::new(
-                    RapierPlant::new(
-                        &arm.desc,
-                        &vec![Disturbance::NONE; n],
-                        Default::default(),
-                    )
-                    .map_err(err)?,
+                    RapierPlant::new(&arm.desc, &vec![Disturbance::NONE; n], Default::default())
+                        .map_err(err)?,
                 ),
                 None,
             ),
@@ -887,15 +935,11 @@ impl Plant {
     /// advance(t0, dt, u): integrates over [t0, t0 + dt] (s) with the input u held (V per
     /// stage; a float for one stage).
     fn advance(&self, t0: f64, dt: f64, u: &Bound<'_, PyAny>) -> PyResult<()> {
-        let u: Vec<f64> = match u.extract::<f64>() {
-            Ok(v) => vec![v],
-            Err(_) => u
-                .extract::<Vec<f64>>()
-                .map_err(|_| bad("u: give a float or one float per stage (V)"))?,
-        };
-        finite("u", &u, self.n)?;
+        let u = inputs(u, self.n)?;
         if !(t0.is_finite() && dt.is_finite() && dt > 0.0) {
-            return Err(bad(format!("t0 = {t0}, dt = {dt}: t0 must be finite and dt > 0 (s)")));
+            return Err(bad(format!(
+                "t0 = {t0}, dt = {dt}: t0 must be finite and dt > 0 (s)"
+            )));
         }
         self.plant
             .lock()
@@ -925,13 +969,7 @@ impl Plant {
         };
         let x = x.as_slice()?;
         finite("x", x, 4 * self.n)?;
-        let u: Vec<f64> = match u.extract::<f64>() {
-            Ok(v) => vec![v],
-            Err(_) => u
-                .extract::<Vec<f64>>()
-                .map_err(|_| bad("u: give a float or one float per stage (V)"))?,
-        };
-        finite("u", &u, self.n)?;
+        let u = inputs(u, self.n)?;
         let mut a = a.lock().unwrap_or_else(|p| p.into_inner());
         Ok(PyArray1::from_vec(py, derivative_of(&mut a, t, x, &u)))
     }
@@ -973,7 +1011,11 @@ fn linearize<'py>(
         let (mut xm, mut um) = (x0.clone(), u0.clone());
         let col: Vec<f64> = if affine {
             // f(x0 + e_j) − f(x0): exact up to round-off for an affine f.
-            if j < nx { xp[j] += 1.0 } else { up[j - nx] += 1.0 }
+            if j < nx {
+                xp[j] += 1.0
+            } else {
+                up[j - nx] += 1.0
+            }
             f(&xp, &up).iter().zip(&f0).map(|(p, q)| p - q).collect()
         } else {
             if j < nx {
@@ -984,7 +1026,10 @@ fn linearize<'py>(
                 um[j - nx] -= h;
             }
             let (fp, fm) = (f(&xp, &up), f(&xm, &um));
-            fp.iter().zip(&fm).map(|(p, q)| (p - q) / (2.0 * h)).collect()
+            fp.iter()
+                .zip(&fm)
+                .map(|(p, q)| (p - q) / (2.0 * h))
+                .collect()
         };
         for i in 0..nx {
             if j < nx {

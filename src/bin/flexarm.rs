@@ -3,8 +3,8 @@
 //! II) into `results/`.
 
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::process::ExitCode;
+use std::sync::Arc;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
@@ -304,8 +304,10 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
         },
         max_steps: cli.common.max_steps,
     })?);
-    if matches!(cli.command, Some(Command::Arm { .. } | Command::Validate { .. }))
-        && (cli.common.strict || cli.common.max_steps.is_some())
+    if matches!(
+        cli.command,
+        Some(Command::Arm { .. } | Command::Validate { .. })
+    ) && (cli.common.strict || cli.common.max_steps.is_some())
     {
         return Err(Error::Usage(
             "--strict and --max-steps apply to run, compare and sweep; `arm` writes files and `validate` runs its fixed cases as they are defined".into(),
@@ -347,13 +349,23 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
         duration,
     }) = &cli.command
     {
-        return run_compare(scenarios, set.as_deref(), *plant, *duration, &arms, &cli.common);
+        return run_compare(
+            scenarios,
+            set.as_deref(),
+            *plant,
+            *duration,
+            &arms,
+            &cli.common,
+        );
     }
     if let Some(Command::Sweep(args)) = &cli.command {
         return run_sweep(args, &arms, &cli.common);
     }
     let scenarios = match &cli.command {
-        None => on_plants(Scenario::embedded_in(&arms)?, Some(PlantChoice::Both.kinds()))?,
+        None => on_plants(
+            Scenario::embedded_in(&arms)?,
+            Some(PlantChoice::Both.kinds()),
+        )?,
         Some(Command::Run { scenarios, plant }) => {
             let files = collect_files(scenarios)?;
             if files.is_empty() {

@@ -82,7 +82,13 @@ impl Scenario {
     pub fn from_file_in(path: &Path, arms: &Arc<ArmCache>) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        Self::from_str_in(&text, &path.display().to_string(), &dir, &file_stem(path), arms)
+        Self::from_str_in(
+            &text,
+            &path.display().to_string(),
+            &dir,
+            &file_stem(path),
+            arms,
+        )
     }
 
     /// The default scenarios ([`DEFAULT_SCENARIOS`]), from the copies embedded in the binary.

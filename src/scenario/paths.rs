@@ -168,7 +168,10 @@ mod tests {
         // (not that an empty table is "not an array").
         for f in ["plant.payload_deg[0]", "disturbances[1]"] {
             let e = set_path(&mut t, &p(f), 0.into()).unwrap_err();
-            assert!(e.contains("has no") && e.contains("whole array"), "{f}: {e}");
+            assert!(
+                e.contains("has no") && e.contains("whole array"),
+                "{f}: {e}"
+            );
         }
         assert_eq!(t, want, "a refused path changes nothing");
         assert!(parse_path("a..b").is_err() && parse_path("a[x]").is_err());

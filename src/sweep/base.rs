@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 use serde::de::IntoDeserializer;
 use serde::Deserialize;
 
-use crate::scenario::paths::{merge_table, set_path};
 use super::plan::{default_label, ends, number, Axis, AxisKind, Layout};
 use crate::error::{Error, Result};
+use crate::scenario::paths::{merge_table, set_path};
 use crate::scenario::{toml_error, Scenario, ScenarioSpec, TimingSpec};
 
 /// The base scenario of a sweep: its TOML with `[set]` merged in, where it came from.

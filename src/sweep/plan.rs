@@ -2,10 +2,10 @@
 //! the case's scenario (the base TOML with the axis values set at their paths, parsed by the
 //! scenario's own strict parser and resolved), and every check that runs before any case.
 
-use crate::scenario::paths::{parse_path, Seg};
 use super::rng::{self, SplitMix64};
 use super::spec::{AxisSpec, DrawSpec, RangeSpec, Scale, SweepSpec};
 use crate::error::{Error, Result};
+use crate::scenario::paths::{parse_path, Seg};
 
 /// The most grid points × samples a sweep may have: 1e9 cases cost about 0.3 ms each before
 /// any tick (the case built, resolved and written), 3.5 days of one core.

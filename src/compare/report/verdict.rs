@@ -77,7 +77,9 @@ fn is_linear(set: &CompareSet, r: &RunResult) -> bool {
     matches!(
         set.controllers[r.planned.controller].spec,
         Some(
-            ControllerSpec::Lqr(_) | ControllerSpec::PolePlacement(_) | ControllerSpec::DecoupledLqr(_)
+            ControllerSpec::Lqr(_)
+                | ControllerSpec::PolePlacement(_)
+                | ControllerSpec::DecoupledLqr(_)
         )
     )
 }
