@@ -54,15 +54,25 @@ pub fn set_path(
         table.insert(first.clone(), v);
         return Ok(());
     }
-    if let (false, Some(Seg::Index(i))) = (table.contains_key(first), rest.first()) {
+    let next = step_into(table, first, first, rest)?;
+    set_in(next, first, rest, v)
+}
+
+/// The value at key `k` of `t` on the way to `rest` (`name`: the path up to and with `k`): a
+/// missing key becomes an empty table, except before an index, which needs the base's array.
+fn step_into<'a>(
+    t: &'a mut toml::Table,
+    k: &str,
+    name: &str,
+    rest: &[Seg],
+) -> std::result::Result<&'a mut toml::Value, String> {
+    if let (false, Some(Seg::Index(i))) = (t.contains_key(k), rest.first()) {
         return Err(format!(
-            "{first}[{i}]: the base scenario has no {first}, so it has no entry {i} to set; give the whole array instead (field = \"{first}\", values = [[…], …])"
+            "{name}[{i}]: the base scenario has no {name}, so it has no entry {i} to set; give the whole array instead (field = \"{name}\", values = [[…], …])"
         ));
     }
-    let next = table
-        .entry(first.clone())
-        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-    set_in(next, first, rest, v)
+    Ok(t.entry(k.to_string())
+        .or_insert_with(|| toml::Value::Table(toml::Table::new())))
 }
 
 fn set_in(
@@ -80,13 +90,7 @@ fn set_in(
                 t.insert(k.clone(), v);
                 return Ok(());
             }
-            if let (false, Some(Seg::Index(i))) = (t.contains_key(k), rest.first()) {
-                return Err(format!(
-                    "{at}.{k}[{i}]: the base scenario has no {at}.{k}, so it has no entry {i} to set; give the whole array instead (field = \"{at}.{k}\", values = [[…], …])"
-                ));
-            }
-            t.entry(k.clone())
-                .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            step_into(t, k, &format!("{at}.{k}"), rest)?
         }
         (Seg::Index(i), toml::Value::Array(a)) => {
             let n = a.len();
