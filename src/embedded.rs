@@ -53,7 +53,17 @@ pub const SCENARIOS: &[(&str, &str)] = embed![
     "scenarios/nlink/track_sine_2dsfl.toml",
     "scenarios/nlink/track_square_2dsfl.toml",
     "scenarios/nlink/track_sine_chain4_vertical.toml",
+    // The Gymnasium tasks' scenarios (`flexarm::task`, docs/TASKS.md).
+    "scenarios/tasks/srv02_sine.toml",
+    "scenarios/tasks/srv02_square.toml",
+    "scenarios/tasks/srv02_rig_sine.toml",
+    "scenarios/tasks/2dsfl_sine.toml",
+    "scenarios/tasks/chain4_vertical_sine.toml",
 ];
+
+/// The task registry (`flexarm::task`) and the published benchmark suites
+/// (`flexarm::leaderboard`), by path.
+pub const TASK_FILES: &[(&str, &str)] = embed!["scenarios/tasks/tasks.toml",];
 
 /// The SRV02 + rotary flexible joint URDF (the built-in arm, `plant.urdf = "builtin"`) and the
 /// name it is reported under in errors and resolved scenarios.

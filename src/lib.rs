@@ -82,6 +82,7 @@ pub mod scenario;
 pub mod signals;
 pub mod sim;
 pub mod sweep;
+pub mod task;
 pub mod text;
 pub mod validate;
 

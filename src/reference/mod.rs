@@ -149,8 +149,8 @@ fn sine_sample(amplitude: f64, w: f64, onset: f64, t: f64, sn: f64, cs: f64) -> 
 /// grid ([`SineGrid`], Δ = T: a libm call once per 256 ticks, no recurrence, within a few ulp
 /// of the direct call at every tick); the direct call's own argument ω t + φ is rounded to
 /// |θ| ε. Other reference kinds are sampled directly.
-pub struct TickSampler<'a> {
-    reference: &'a Reference,
+pub struct TickSampler {
+    reference: Reference,
     period: f64,
     sine: Option<SineTicks>,
 }
@@ -163,9 +163,9 @@ struct SineTicks {
     grid: SineGrid,
 }
 
-impl<'a> TickSampler<'a> {
-    /// A sampler of `reference` at the multiples of `period` (s).
-    pub fn new(reference: &'a Reference, period: f64) -> Self {
+impl TickSampler {
+    /// A sampler of (a copy of) `reference` at the multiples of `period` (s).
+    pub fn new(reference: &Reference, period: f64) -> Self {
         let sine = match *reference {
             Reference::Sine {
                 amplitude,
@@ -184,7 +184,7 @@ impl<'a> TickSampler<'a> {
             _ => None,
         };
         TickSampler {
-            reference,
+            reference: reference.clone(),
             period,
             sine,
         }

@@ -2,7 +2,7 @@
 //! tip error, fed once per tick.
 
 use super::{
-    non_finite, stages, EscapeInfo, Inputs, OnEscape, RunOutput, SimConfig, Trajectory, STATE_LIMIT,
+    diverged, non_finite, stages, EscapeInfo, Inputs, OnEscape, RunOutput, SimConfig, Trajectory,
 };
 use crate::control::{Controller, Eval};
 use crate::error::Error;
@@ -207,16 +207,8 @@ impl<'t, const S: usize> Books<'t, S> {
         if !finite {
             return Some(non_finite(t, x));
         }
-        if let Some(i) = x.iter().position(|v| v.abs() > STATE_LIMIT) {
-            return Some(Error::Diverged {
-                t,
-                what: format!(
-                    "{} of stage {} (plant state)",
-                    ["y", "ẏ", "θ", "θ̇"][i % 4],
-                    i / 4 + 1
-                ),
-                limit: STATE_LIMIT,
-            });
+        if let Some(e) = diverged(t, x) {
+            return Some(e);
         }
         self.check(t, ev);
         self.tick(k, cfg, t, r, x, u, ev);

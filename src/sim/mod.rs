@@ -34,6 +34,7 @@ mod continuous;
 mod output;
 mod sampled;
 pub mod sensors;
+mod stepper;
 pub mod stiff;
 
 pub(crate) use books::Books;
@@ -41,6 +42,7 @@ pub use continuous::{continuous_period, run_continuous, ContinuousWork};
 pub use output::{EscapeInfo, RunOutput, StageTrace, Trajectory};
 pub use sampled::run_sampled;
 pub use sensors::{ActuatorConfig, SensorConfig};
+pub use stepper::Stepper;
 pub use stiff::{run_stiff, SolverLog, StiffConfig};
 
 use crate::control::{StageEval, MAX_CTRL_STATES};
@@ -165,6 +167,26 @@ fn single_stage(n: usize, nz: usize) -> bool {
 /// whose voltage grows without bound) would otherwise run on to 1e35 and report it as a
 /// tracking error.
 pub const STATE_LIMIT: f64 = 1e6;
+
+/// The stop error of a state beyond [`STATE_LIMIT`], naming the first such entry.
+#[inline(always)]
+fn diverged(t: f64, x: &[f64]) -> Option<Error> {
+    let i = x.iter().position(|v| v.abs() > STATE_LIMIT)?;
+    Some(diverged_at(t, i))
+}
+
+#[cold]
+fn diverged_at(t: f64, i: usize) -> Error {
+    Error::Diverged {
+        t,
+        what: format!(
+            "{} of stage {} (plant state)",
+            ["y", "ẏ", "θ", "θ̇"][i % 4],
+            i / 4 + 1
+        ),
+        limit: STATE_LIMIT,
+    }
+}
 
 /// The stop error of a tick whose values are not all finite.
 #[cold]
