@@ -21,6 +21,8 @@ use flexarm::reference::RefSample;
 use flexarm::scenario::{PlantKind, Scenario as RsScenario};
 use flexarm::Experiment;
 
+mod env;
+
 pyo3::create_exception!(
     flexarm,
     FlexarmError,
@@ -1054,10 +1056,13 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<RunResult>()?;
     m.add_class::<Arm>()?;
     m.add_class::<Plant>()?;
+    m.add_class::<env::Episodes>()?;
+    m.add_class::<env::BuiltinLaw>()?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(linearize, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(rollout, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(env::task_ids, m)?)?;
     Ok(())
 }
