@@ -492,4 +492,28 @@ mod tests {
             assert!((ret + 1.0).abs() < 1e-5, "{}: return {ret}", entry.id);
         }
     }
+
+    /// An SRV02 task started beyond the state limit (y = 2e8°): the first step terminates, and
+    /// pays c_cap for every tick of the episode, i.e. a return of −c_cap/c_ref; the plain run
+    /// of the same scenario, which stops at its first tick, is given the same return by
+    /// [`Task::episode_return`].
+    #[test]
+    fn a_diverged_episode_pays_the_cap_for_every_tick() {
+        let mut task = Task::new("SRV02Sine-v0", &TaskOptions::default()).unwrap();
+        let x0 = toml::Value::Array(vec![2e8.into(), 0.0.into(), 2e8.into(), 0.0.into()]);
+        task.scenario = task.scenario.set("plant.initial_state_deg", x0).unwrap();
+        let task = Arc::new(task);
+        let mut ep = Episode::new(task.clone(), vec![]).unwrap();
+        ep.reset(Some(0)).unwrap();
+        let tr = ep.step(&[0.0]).unwrap();
+        assert!(tr.terminated && !tr.truncated);
+        assert!(ep.stop_reason().unwrap().contains("diverged"));
+        let all = -task.cost_cap() / task.entry.cost_ref;
+        assert!((tr.reward - all).abs() <= 1e-12 * all.abs(), "{}", tr.reward);
+        assert!(ep.step(&[0.0]).is_err(), "an ended episode refuses a step");
+        let plain = task.scenario.run(&mut |_| {}).unwrap();
+        assert!(plain.stopped.is_some());
+        let r = task.episode_return(&plain);
+        assert!((r - all).abs() <= 1e-12 * all.abs(), "{r}");
+    }
 }

@@ -293,8 +293,9 @@ impl Episodes {
     /// info() → dict of arrays, one row per environment: t (s), e1, alpha (true tracking error
     /// and deflection, rad), u (applied input, V or A), reference (M, N, 5: xd … x⁗d),
     /// state (true, M, 4N), constraint_values (M, 2N: |u_j|/ū_j − 1 for the applied input,
-    /// 0 when it saturates, then |α_j| − α_limit; ≤ 0 is satisfied), stop_reason (list of str
-    /// or None), drawn (list of dicts: each episode's randomized fields and values).
+    /// 0 when it saturates, then |α_j| − α_limit; ≤ 0 is satisfied), constraint_violation
+    /// (M,: 1 where a value is > 0), stop_reason (list of str or None), drawn (dict: each
+    /// randomized field → its value per environment, (M,)).
     fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let envs = lock(&self.envs);
         let n = self.task.n_stages();
@@ -312,7 +313,12 @@ impl Episodes {
         let mut refs = Vec::with_capacity(m * n * 5);
         let d = PyDict::new(py);
         let stop = pyo3::types::PyList::empty(py);
-        let drawn = pyo3::types::PyList::empty(py);
+        let mut viol = Vec::with_capacity(m);
+        let fields: Vec<String> = envs
+            .first()
+            .map(|e| e.drawn().map(|(f, _)| f.to_string()).collect())
+            .unwrap_or_default();
+        let mut drawn = vec![Vec::with_capacity(m); fields.len()];
         for e in envs.iter() {
             let s = e.stepper();
             let x = s.state();
@@ -330,12 +336,11 @@ impl Episodes {
             for j in 0..n {
                 cv.push((x[4 * j] - x[4 * j + 2]).abs() - amax);
             }
+            viol.push(cv[cv.len() - 2 * n..].iter().any(|&c| c > 0.0) as i64);
             stop.append(e.stop_reason())?;
-            let dd = PyDict::new(py);
-            for (f, v) in e.drawn() {
-                dd.set_item(f, v)?;
+            for (col, (_, v)) in drawn.iter_mut().zip(e.drawn()) {
+                col.push(v);
             }
-            drawn.append(dd)?;
         }
         d.set_item("t", PyArray1::from_vec(py, t))?;
         d.set_item("e1", rows(py, e1, n)?)?;
@@ -346,8 +351,13 @@ impl Episodes {
         let r3 = numpy::ndarray::Array3::from_shape_vec((m, n, 5), refs)
             .map_err(|e| bad(e.to_string()))?;
         d.set_item("reference", PyArray3::from_owned_array(py, r3))?;
+        d.set_item("constraint_violation", PyArray1::from_vec(py, viol))?;
         d.set_item("stop_reason", stop)?;
-        d.set_item("drawn", drawn)?;
+        let dd = PyDict::new(py);
+        for (f, col) in fields.iter().zip(drawn) {
+            dd.set_item(f, PyArray1::from_vec(py, col))?;
+        }
+        d.set_item("drawn", dd)?;
         Ok(d)
     }
 }

@@ -38,20 +38,13 @@ def make_vec(task_id, num_envs, **kwargs):
     return FlexarmVectorEnv(task_id, num_envs, **kwargs)
 
 
-def _vector_entry(task_id):
-    def make(num_envs=1, **kwargs):
-        return FlexarmVectorEnv(task_id, num_envs, **kwargs)
-
-    return make
-
-
 for _id in TASKS:
     _full = f"flexarm/{_id}"
     if _full not in gym.registry:
         gym.register(
             id=_full,
             entry_point=FlexarmEnv,
-            vector_entry_point=_vector_entry(_id),
+            vector_entry_point=FlexarmVectorEnv,
             kwargs={"task_id": _id},
             disable_env_checker=False,
         )

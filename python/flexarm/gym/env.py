@@ -159,7 +159,9 @@ class FlexarmEnv(gym.Env):
         return obs[0], float(r[0]), bool(te[0]), bool(tr[0]), self._info()
 
     def _info(self):
-        info = {k: v[0] for k, v in self._core.info().items()}
+        d = self._core.info()
+        info = {k: v[0] for k, v in d.items() if k != "drawn"}
         info["t"] = float(info["t"])
-        info["constraint_violation"] = int(np.any(info["constraint_values"] > 0.0))
+        info["constraint_violation"] = int(info["constraint_violation"])
+        info["drawn"] = {f: float(v[0]) for f, v in d["drawn"].items()}
         return info

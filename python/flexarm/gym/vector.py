@@ -75,9 +75,7 @@ class FlexarmVectorEnv(VectorEnv):
         if not self._started:
             raise FlexarmError("step() before reset(): call reset() first")
         obs, r, te, tr, _ = self._core.step(_actions(actions, self.num_envs, self.n_stages), True)
-        return obs, r, te, tr, self._info()
+        return obs, r, te, tr, self._core.info()
 
     def _info(self):
-        info = self._core.info()
-        info["constraint_violation"] = np.any(info["constraint_values"] > 0.0, axis=1).astype(int)
-        return info
+        return self._core.info()
