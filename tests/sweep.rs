@@ -662,3 +662,255 @@ fn missing_sweep_file_and_zero_jobs_are_usage_errors() {
         "{out}"
     );
 }
+
+/// Twelve cases of 0.5 s (3 grid points × 4 draws), slow enough (about 15 ms each) to be
+/// killed between two rows with `-j 1`.
+const KILLABLE: &str = r#"
+seed = 3
+samples = 4
+[set.timing]
+duration_s = 0.5
+[[axis]]
+field = "plant.stiffness_scale"
+values = [0.8, 1.0, 1.2]
+[[axis]]
+field = "plant.disturbance.amplitude"
+draw = { dist = "uniform", low = 0.0, high = 1.0 }
+"#;
+
+/// Whole rows (newline-terminated lines after the header) in the file at `p`; 0 if absent.
+fn whole_rows(p: &Path) -> u64 {
+    std::fs::read(p)
+        .map(|b| b.iter().filter(|&&c| c == b'\n').count().saturating_sub(1) as u64)
+        .unwrap_or(0)
+}
+
+/// Starts `flexarm sweep -q --no-plots -j 1 -o OUT FILE EXTRA...`, waits until the partial
+/// folder `partial` holds at least `k` whole rows, and kills it (SIGKILL); returns the whole
+/// rows then, or None if the run ended before it could be killed.
+fn kill_after(k: u64, out: &Path, file: &Path, extra: &[&str], partial: &Path) -> Option<u64> {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args([
+            "sweep",
+            "-q",
+            "--no-plots",
+            "-j",
+            "1",
+            "-o",
+            s(out),
+            s(file),
+        ])
+        .args(extra)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let csv = partial.join("results.csv");
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            return None;
+        }
+        if csv.is_file() && whole_rows(&csv) >= k {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    child.kill().unwrap(); // SIGKILL on Unix
+    child.wait().unwrap();
+    Some(whole_rows(&csv))
+}
+
+/// `flexarm sweep -q --no-plots -j 2 -o OUT FILE --resume EXTRA...`.
+fn resume(out: &Path, file: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "sweep",
+        "-q",
+        "--no-plots",
+        "-j",
+        "2",
+        "-o",
+        s(out),
+        s(file),
+    ];
+    args.push("--resume");
+    args.extend(extra);
+    flexarm(&args)
+}
+
+/// A sweep killed (SIGKILL) after k finished cases, for several k (0: before its first row),
+/// then resumed with another thread count, writes the uninterrupted run's results.csv and
+/// summary.md byte for byte, keeps every whole row the killed run wrote, and leaves no
+/// hidden folder behind.
+#[test]
+fn killed_sweeps_resume_to_the_uninterrupted_results() {
+    let dir = scratch("resume");
+    let f = sweep_file(&dir, "kill", KILLABLE);
+    let whole = dir.join("whole");
+    sweep_ok(&whole, &f);
+    let mut killed = 0;
+    for k in [0, 1, 4, 8] {
+        let out = dir.join(format!("k{k}"));
+        let partial = out.join(".kill.partial");
+        let Some(rows) = kill_after(k, &out, &f, &[], &partial) else {
+            continue; // finished before the kill: nothing to resume
+        };
+        killed += 1;
+        assert!(
+            rows >= k && !out.join("kill").exists(),
+            "k = {k}: {rows} rows"
+        );
+        let o = resume(&out, &f, &[]);
+        ok(&o);
+        let said = String::from_utf8_lossy(&o.stdout);
+        if rows > 0 {
+            assert!(
+                said.contains(&format!("resumed: {rows} of 12 cases were done")),
+                "k = {k}: {said}"
+            );
+        }
+        for file in ["results.csv", "summary.md"] {
+            assert_eq!(
+                std::fs::read(whole.join("kill").join(file)).unwrap(),
+                std::fs::read(out.join("kill").join(file)).unwrap(),
+                "k = {k}: {file}"
+            );
+        }
+        let names: Vec<String> = std::fs::read_dir(&out)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["kill"], "k = {k}");
+    }
+    assert!(
+        killed >= 3,
+        "only {killed} of 4 runs could be killed before they ended"
+    );
+}
+
+/// A shard killed after 2 rows whose last row is then torn (cut mid-line, as a kill during
+/// its write leaves it): the resumed shard drops the torn line, runs that case again, and
+/// merges with the other shard into the unsharded results.csv byte for byte.
+#[test]
+fn a_torn_last_row_is_dropped_on_resume() {
+    let dir = scratch("torn");
+    let f = sweep_file(&dir, "torn", KILLABLE);
+    let whole = dir.join("whole");
+    sweep_ok(&whole, &f);
+    let shards = dir.join("shards");
+    let partial = shards.join(".torn.shard-1-of-2.partial");
+    let rows = kill_after(2, &shards, &f, &["--shard", "1/2"], &partial)
+        .expect("the shard was killed before it ended");
+    let csv = partial.join("results.csv");
+    let mut bytes = std::fs::read(&csv).unwrap();
+    bytes.truncate(bytes.iter().rposition(|&b| b == b'\n').unwrap() + 1);
+    let header = bytes.iter().position(|&b| b == b'\n').unwrap() + 1;
+    assert!(bytes.len() > header + 20 && rows >= 2, "{rows} rows");
+    // Cut the last whole row in the middle: the file ends in a torn line.
+    let last = bytes[..bytes.len() - 1]
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .unwrap()
+        + 1;
+    let cut = last + (bytes.len() - last) / 2;
+    std::fs::write(&csv, &bytes[..cut]).unwrap();
+    let o = resume(&shards, &f, &["--shard", "1/2"]);
+    ok(&o);
+    assert!(
+        String::from_utf8_lossy(&o.stdout)
+            .contains(&format!("resumed: {} of 6 cases were done", rows - 1)),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    ok(&flexarm(&[
+        "sweep",
+        "-q",
+        "--no-plots",
+        "-o",
+        s(&shards),
+        "--shard",
+        "0/2",
+        s(&f),
+    ]));
+    let merged = dir.join("merged");
+    ok(&merge(
+        &merged,
+        &[
+            s(&shards.join("torn.shard-0-of-2")),
+            s(&shards.join("torn.shard-1-of-2")),
+        ],
+    ));
+    assert_eq!(
+        std::fs::read(whole.join("torn/results.csv")).unwrap(),
+        std::fs::read(merged.join("torn/results.csv")).unwrap()
+    );
+}
+
+/// The leftovers of a killed run: a plain rerun stops (exit 2) naming the partial folder, how
+/// to resume it and how to remove it, and leaves it as it was; `--resume` refuses a changed
+/// sweep file, a changed base scenario and another binary (exit 2, saying which), and once
+/// they are restored it resumes to the uninterrupted results.csv.
+#[test]
+fn resume_refuses_what_differs_and_a_plain_rerun_names_the_leftovers() {
+    let dir = scratch("refuse");
+    std::fs::copy(shipped("paper_sine"), dir.join("paper_sine.toml")).unwrap();
+    let text = format!("name = \"refuse\"\nbase = \"paper_sine.toml\"\n{KILLABLE}");
+    let f = dir.join("refuse.toml");
+    std::fs::write(&f, &text).unwrap();
+    let whole = dir.join("whole");
+    sweep_ok(&whole, &f);
+    let out = dir.join("out");
+    let partial = out.join(".refuse.partial");
+    kill_after(1, &out, &f, &[], &partial).expect("the run was killed before it ended");
+    let before = std::fs::read(partial.join("results.csv")).unwrap();
+    let refused = |o: Output, what: &str| {
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(2), "{what}: {err}");
+        assert!(err.contains(s(&partial)), "{what}: {err}");
+        err
+    };
+    let err = refused(
+        flexarm(&["sweep", "-q", "--no-plots", "-o", s(&out), s(&f)]),
+        "rerun",
+    );
+    assert!(
+        err.contains("interrupted run") && err.contains("--resume") && err.contains("rm -r"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(partial.join("results.csv")).unwrap(), before);
+    // Another seed: the sweep file differs.
+    std::fs::write(&f, text.replace("seed = 3", "seed = 4")).unwrap();
+    let err = refused(resume(&out, &f, &[]), "seed");
+    assert!(
+        err.contains("sweep file") && err.contains("differs"),
+        "{err}"
+    );
+    std::fs::write(&f, &text).unwrap();
+    // The base scenario edited.
+    let base = dir.join("paper_sine.toml");
+    let base_text = std::fs::read_to_string(&base).unwrap();
+    std::fs::write(
+        &base,
+        base_text.replace("Scenario I:", "Scenario I (edited):"),
+    )
+    .unwrap();
+    let err = refused(resume(&out, &f, &[]), "base");
+    assert!(
+        err.contains("base scenario") && err.contains("differs"),
+        "{err}"
+    );
+    std::fs::write(&base, &base_text).unwrap();
+    // Another build: the manifest names a build this binary is not.
+    let m = partial.join("resume.json");
+    let manifest = std::fs::read_to_string(&m).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&manifest).unwrap();
+    json["build"] = "0123456789abcdef".into();
+    std::fs::write(&m, json.to_string()).unwrap();
+    let err = refused(resume(&out, &f, &[]), "binary");
+    assert!(err.contains("not the binary"), "{err}");
+    std::fs::write(&m, &manifest).unwrap();
+    ok(&resume(&out, &f, &[]));
+    assert_eq!(
+        std::fs::read(whole.join("refuse/results.csv")).unwrap(),
+        std::fs::read(out.join("refuse/results.csv")).unwrap()
+    );
+}

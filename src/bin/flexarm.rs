@@ -207,6 +207,8 @@ Writes <out>/<name>/: sweep.toml (the sweep as resolved), base.toml (the base sc
 
 --shard K/N runs only the cases k with k mod N = K into <out>/<name>.shard-K-of-N/ (with shard.json); `flexarm sweep merge DIR...` checks that the folders are the N shards of one sweep and writes <out>/<name>/ as one unsharded run would (results.csv byte-identical). File format, examples, a Slurm job array and GNU parallel: docs/SWEEPS.md.
 
+A run writes into <out>/.<name>.partial/ (a shard: .<name>.shard-K-of-N.partial/), one row per finished case in case order, and renames it at the end. A killed run leaves that folder: the same command with --resume continues from the rows it wrote (results.csv byte-identical to an uninterrupted run), and refuses if the sweep file, base scenario, options or binary changed. A run without --resume that finds it stops (exit 2) and says how to resume or remove it.
+
 Exit codes: 0 the sweep ran (a case that diverges or fails is a row with its status); 1 I/O failure; 2 bad input."
     )]
     Sweep(SweepArgs),
@@ -230,6 +232,11 @@ struct SweepArgs {
     /// Refuse a sweep (or shard) above this many controller ticks in all (default 1e11).
     #[arg(long, value_name = "TICKS")]
     max_total_ticks: Option<f64>,
+    /// Continue the interrupted run of this sweep (or shard) left in <out>/.<name>.partial/
+    /// (.<name>.shard-K-of-N.partial/) from the rows it wrote; starts afresh if there is none.
+    /// Refused if the sweep file, base scenario, options or binary differ from that run's.
+    #[arg(long)]
+    resume: bool,
 }
 
 #[derive(Subcommand)]
@@ -574,8 +581,27 @@ fn run_sweep(args: &SweepArgs, arms: &Arc<ArmCache>, common: &Common) -> Result<
                     .unwrap_or(sweep::DEFAULT_MAX_TOTAL_TICKS),
                 progress: !common.quiet,
                 plots: !common.no_plots,
+                resume: args.resume,
             };
-            sweep::run::run(&sw, &common.out, &opts)?
+            let dir = sweep::run::output_dir(&common.out, &sw.spec.name, opts.shard);
+            for t in sweep::partial::stale_temp_dirs(&dir) {
+                eprintln!(
+                    "note: {}: a temporary folder left by an interrupted write of {} (by an older flexarm, or a merge); it cannot be resumed: remove it (rm -r {})",
+                    t.display(),
+                    dir.display(),
+                    t.display()
+                );
+            }
+            let outcome = sweep::run::run(&sw, &common.out, &opts)?;
+            if outcome.resumed > 0 {
+                println!(
+                    "resumed: {} of {} cases were done, {} run now",
+                    outcome.resumed,
+                    outcome.rows,
+                    outcome.rows - outcome.resumed
+                );
+            }
+            outcome
         }
         (None, None) => {
             return Err(Error::Usage(

@@ -298,11 +298,16 @@ pub fn in_temp_dir<T>(dir: &Path, write: impl FnOnce(&Path) -> Result<T>) -> Res
             return Err(e);
         }
     };
+    replace_dir(&tmp, dir)?;
+    Ok(value)
+}
+
+/// Replaces the folder `dir` (if any) by the finished folder `from`, a sibling of it.
+pub fn replace_dir(from: &Path, dir: &Path) -> Result<()> {
     if dir.exists() {
         std::fs::remove_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     }
-    std::fs::rename(&tmp, dir).map_err(|e| Error::io(dir, e))?;
-    Ok(value)
+    std::fs::rename(from, dir).map_err(|e| Error::io(dir, e))
 }
 
 fn ser<'a>(label: &str, x: &'a [f64], y: &'a [f64]) -> Series<'a> {

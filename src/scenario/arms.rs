@@ -133,6 +133,17 @@ impl ArmCache {
         self.options
     }
 
+    /// The description files loaded so far (the files on disk, not the built-in or embedded
+    /// ones), in the order they were first loaded.
+    pub fn files(&self) -> Vec<PathBuf> {
+        let loaded = self.loaded.lock().unwrap_or_else(|e| e.into_inner());
+        loaded
+            .iter()
+            .map(|(k, _)| k.clone())
+            .filter(|k| k.is_file())
+            .collect()
+    }
+
     /// The description `urdf` (the `plant.urdf` field: `"builtin"` or a path relative to `dir`)
     /// names, and the value the field resolves to. An embedded scenario run away from the
     /// project finds its arm in the binary (`crate::embedded::URDFS`).

@@ -12,10 +12,12 @@
 //! or the shard.
 //!
 //! Files: [`spec`] (the schema), [`plan`] (axes, cases, checks), [`rng`] (the draws),
-//! [`run`] (running, `results.csv`, shards and merge), [`summary`] (`summary.md` from
+//! [`run`] (running, `results.csv`, shards and merge), [`partial`] (the folder of an
+//! unfinished run, and resuming it), [`summary`] (`summary.md` from
 //! `results.csv`), [`plot`] (heatmap, lines with bands, histograms).
 
 pub mod base;
+pub mod partial;
 pub use crate::scenario::paths;
 pub mod plan;
 pub mod plot;
@@ -275,14 +277,13 @@ enum Ticks {
 /// `base.toml`, as 16 hex digits. Stored in each shard's folder and compared by `merge`. Not a
 /// cryptographic hash: it catches shards of different sweeps, not forgeries.
 pub fn identity(sweep_toml: &str, base_toml: &str) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let body = sweep_toml.lines().filter(|l| !l.starts_with('#'));
-    for line in body.chain(["\u{0}"]).chain(base_toml.lines()) {
-        for &b in line.as_bytes().iter().chain(b"\n") {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    }
+    let h = body
+        .chain(["\u{0}"])
+        .chain(base_toml.lines())
+        .fold(partial::fnv1a(b""), |h, line| {
+            partial::fnv1a_from(partial::fnv1a_from(h, line.as_bytes()), b"\n")
+        });
     format!("{h:016x}")
 }
 

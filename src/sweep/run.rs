@@ -1,14 +1,18 @@
-//! Running a sweep: cases in chunks of [`CHUNK`], each chunk in parallel (rayon) and its rows
-//! written in case order, so memory stays flat in the number of cases and `results.csv` is
-//! byte-identical whatever the thread count; shards (`--shard K/N`: the cases k with
-//! k mod N = K) and their merge.
+//! Running a sweep: cases handed out in order to the worker threads (rayon), each row written
+//! in case order as soon as the rows before it are, at most [`WINDOW`] cases ahead, so memory
+//! stays flat in the number of cases, `results.csv` is byte-identical whatever the thread
+//! count, and a killed run leaves the rows of its finished cases (resumed by `--resume`,
+//! [`partial`]); shards (`--shard K/N`: the cases k with k mod N = K) and their merge.
 
+use std::collections::BTreeMap;
 use std::io::{BufRead, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Condvar, Mutex};
 
 use rayon::prelude::*;
 
+use super::partial;
 use super::results::{csv_field, header, parse_csv_line, Results};
 use super::Sweep;
 use crate::error::{Error, Result};
@@ -16,8 +20,9 @@ use crate::report::in_temp_dir;
 use crate::scenario::Scenario;
 use crate::sim::RunOutput;
 
-/// Cases run in parallel between two writes of `results.csv`.
-pub const CHUNK: u64 = 4096;
+/// At most this many cases are taken beyond the first whose row is not written yet, so the
+/// rows waiting for an earlier case stay few (memory flat in the number of cases).
+pub const WINDOW: u64 = 4096;
 
 /// Keys of `metrics.json` that `results.csv` writes in its own columns (`plant`,
 /// `controller`, `status`, `message`) or leaves out (the scenario's name is the base's).
@@ -43,6 +48,9 @@ pub struct SweepOptions {
     pub max_total_ticks: f64,
     pub progress: bool,
     pub plots: bool,
+    /// Continue the run that the partial folder of this sweep (or shard) holds, if any
+    /// (`--resume`); without it, a partial folder is refused.
+    pub resume: bool,
 }
 
 impl Default for SweepOptions {
@@ -53,6 +61,7 @@ impl Default for SweepOptions {
             max_total_ticks: super::DEFAULT_MAX_TOTAL_TICKS,
             progress: false,
             plots: true,
+            resume: false,
         }
     }
 }
@@ -65,6 +74,8 @@ pub struct SweepOutcome {
     pub rows: u64,
     /// Rows whose status is not `ok`.
     pub not_ok: u64,
+    /// Rows kept from an interrupted run (`--resume`; 0 for a merge or a fresh run).
+    pub resumed: u64,
     pub files: Vec<PathBuf>,
 }
 
@@ -264,104 +275,159 @@ pub fn check(sweep: &Sweep, opts: &SweepOptions) -> Result<(u64, u64)> {
 
 /// Runs a sweep (or its shard) into [`output_dir`]: `sweep.toml` (resolved), `base.toml` (the
 /// base scenario with `[set]`), `results.csv`, and for a whole sweep `summary.md` and the plots,
-/// for a shard `shard.json`. The folder is written into a temporary sibling and renamed at the
-/// end, so an existing result is replaced whole and nothing is written before the checks pass.
+/// for a shard `shard.json`. The folder is written in its partial folder
+/// ([`partial::partial_dir`]) and renamed at the end, so an existing result is replaced whole
+/// and nothing is written before the checks pass; a killed run leaves the partial folder, which
+/// `opts.resume` continues (and which a run without it refuses to overwrite).
 pub fn run(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<SweepOutcome> {
     let (mine, ticks) = check(sweep, opts)?;
     let dir = output_dir(out, &sweep.spec.name, opts.shard);
     let (k0, n) = opts.shard.unwrap_or((0, 1));
-    in_temp_dir(&dir, |tmp| {
-        let resolved = sweep.resolved_toml();
-        let base = sweep.base_toml();
-        write(&tmp.join("sweep.toml"), resolved.as_bytes())?;
-        write(&tmp.join("base.toml"), base.as_bytes())?;
-        let csv_path = tmp.join("results.csv");
-        let file = std::fs::File::create(&csv_path).map_err(|e| Error::io(&csv_path, e))?;
-        let mut w = BufWriter::new(file);
-        let io = |e: std::io::Error| Error::io(&csv_path, e);
-        let axes: Vec<&str> = sweep
-            .layout
-            .axes
-            .iter()
-            .map(|a| a.column.as_str())
-            .collect();
-        w.write_all(header(&axes, &sweep.metric_columns).as_bytes())
-            .map_err(io)?;
-        let bar = crate::progress::bar(ticks, opts.progress, BAR);
-        let done = AtomicU64::new(0);
-        let mut not_ok = 0;
-        let width = sweep.cases().saturating_sub(1).to_string().len();
-        let ids: Vec<u64> = Vec::with_capacity(CHUNK as usize);
-        let mut ids = ids;
-        let mut next = k0;
-        while next < sweep.cases() {
-            ids.clear();
-            while next < sweep.cases() && (ids.len() as u64) < CHUNK {
-                ids.push(next);
-                next += n;
-            }
-            let rows: Vec<Result<String>> = ids
-                .par_iter()
-                .map(|&k| {
-                    let mut last = 0u64;
-                    let (row, kept) = case_row(sweep, k, &mut |t| {
-                        bar.inc(t.saturating_sub(last));
-                        last = last.max(t);
-                    });
-                    bar.inc(sweep.ticks(k).saturating_sub(last));
-                    let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-                    bar.set_message(format!("{d}/{mine} cases"));
-                    if let (true, Some((sc, out))) = (opts.keep_trajectories, kept) {
-                        let d = tmp.join("runs").join(format!("case_{k:0width$}"));
-                        crate::report::write_run(&d, &sc, sc.plant_name(), &out, false)?;
+    let resolved = sweep.resolved_toml();
+    let base = sweep.base_toml();
+    let axes: Vec<&str> = sweep
+        .layout
+        .axes
+        .iter()
+        .map(|a| a.column.as_str())
+        .collect();
+    let header = header(&axes, &sweep.metric_columns);
+    let manifest =
+        partial::Manifest::new(sweep, (k0, n), opts.keep_trajectories, &resolved, &base)?;
+    let start = partial::Start {
+        files: [("sweep.toml", &resolved), ("base.toml", &base)],
+        header: &header,
+        n_axes: axes.len(),
+        source: &sweep.source,
+    };
+    let part = partial::open(&dir, &manifest, opts.resume, &start)?;
+    let tmp = part.dir.clone();
+    let csv_path = tmp.join("results.csv");
+    let resumed = part.rows;
+    let bar = crate::progress::bar(ticks, opts.progress, BAR);
+    bar.set_position((u128::from(ticks) * u128::from(resumed) / u128::from(mine.max(1))) as u64);
+    let done = AtomicU64::new(resumed);
+    let width = sweep.cases().saturating_sub(1).to_string().len();
+    // Rows are handed out in case order and written in case order as soon as every earlier
+    // one is: a kill loses only the cases running (and any finished after the first of them).
+    let queue = Mutex::new(Queue {
+        take: resumed,
+        write: resumed,
+        pending: BTreeMap::new(),
+        error: None,
+        not_ok: part.not_ok,
+        csv: &part.csv,
+    });
+    let turn = Condvar::new();
+    let lock = || queue.lock().unwrap_or_else(|e| e.into_inner());
+    rayon::scope(|s| {
+        for _ in 0..rayon::current_num_threads() {
+            s.spawn(|_| loop {
+                let i = {
+                    let mut q = lock();
+                    while q.error.is_none() && q.take < mine && q.take - q.write >= WINDOW {
+                        q = turn.wait(q).unwrap_or_else(|e| e.into_inner());
                     }
-                    Ok(row)
-                })
-                .collect();
-            for r in rows {
-                let r = r?;
-                if !row_is_ok(&r, sweep.layout.axes.len()) {
-                    not_ok += 1;
+                    if q.error.is_some() || q.take >= mine {
+                        return;
+                    }
+                    q.take += 1;
+                    q.take - 1
+                };
+                let k = k0 + i * n;
+                let mut last = 0u64;
+                let (row, kept) = case_row(sweep, k, &mut |t| {
+                    bar.inc(t.saturating_sub(last));
+                    last = last.max(t);
+                });
+                bar.inc(sweep.ticks(k).saturating_sub(last));
+                let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+                bar.set_message(format!("{d}/{mine} cases"));
+                let written = match (opts.keep_trajectories, kept) {
+                    (true, Some((sc, out))) => {
+                        let d = tmp.join("runs").join(format!("case_{k:0width$}"));
+                        crate::report::write_run(&d, &sc, sc.plant_name(), &out, false).map(drop)
+                    }
+                    _ => Ok(()),
+                };
+                let mut q = lock();
+                match written {
+                    Ok(()) => q.put(i, row, sweep.layout.axes.len(), &csv_path),
+                    Err(e) => q.error = q.error.take().or(Some(e)),
                 }
-                w.write_all(r.as_bytes()).map_err(io)?;
-            }
-        }
-        w.flush().map_err(io)?;
-        drop(w);
-        bar.finish_and_clear();
-        let mut files = vec![
-            "sweep.toml".into(),
-            "base.toml".into(),
-            "results.csv".into(),
-        ];
-        if let Some((k, n)) = opts.shard {
-            let manifest = serde_json::json!({
-                "sweep": sweep.spec.name,
-                "hash": super::identity(&resolved, &base),
-                "shard": k,
-                "shards": n,
-                "cases": sweep.cases(),
-                "rows": mine,
+                turn.notify_all();
             });
-            let text = serde_json::to_string_pretty(&manifest).expect("JSON serialises") + "\n";
-            write(&tmp.join("shard.json"), text.as_bytes())?;
-            files.push("shard.json".into());
-        } else {
-            files.extend(write_reports(
-                tmp,
-                &sweep.resolved_spec(),
-                &sweep.layout,
-                &csv_path,
-                opts.plots,
-            )?);
         }
-        Ok(SweepOutcome {
-            dir: dir.clone(),
-            rows: mine,
-            not_ok,
-            files: files.into_iter().map(|f: String| dir.join(f)).collect(),
-        })
+    });
+    let q = queue.into_inner().unwrap_or_else(|e| e.into_inner());
+    if let Some(e) = q.error {
+        return Err(e);
+    }
+    let not_ok = q.not_ok;
+    bar.finish_and_clear();
+    let mut files = vec![
+        "sweep.toml".into(),
+        "base.toml".into(),
+        "results.csv".into(),
+    ];
+    if let Some((k, n)) = opts.shard {
+        let manifest = serde_json::json!({
+            "sweep": sweep.spec.name,
+            "hash": super::identity(&resolved, &base),
+            "shard": k,
+            "shards": n,
+            "cases": sweep.cases(),
+            "rows": mine,
+        });
+        let text = serde_json::to_string_pretty(&manifest).expect("JSON serialises") + "\n";
+        write(&tmp.join("shard.json"), text.as_bytes())?;
+        files.push("shard.json".into());
+    } else {
+        files.extend(write_reports(
+            &tmp,
+            &sweep.resolved_spec(),
+            &sweep.layout,
+            &csv_path,
+            opts.plots,
+        )?);
+    }
+    part.finish(&dir)?;
+    Ok(SweepOutcome {
+        dir: dir.clone(),
+        rows: mine,
+        not_ok,
+        resumed,
+        files: files.into_iter().map(|f: String| dir.join(f)).collect(),
     })
+}
+
+/// The rows of a run between their cases and `results.csv`: cases are taken in order
+/// (`take`), rows written in order (`write`), those finished early wait in `pending`.
+struct Queue<'a> {
+    take: u64,
+    write: u64,
+    pending: BTreeMap<u64, String>,
+    error: Option<Error>,
+    not_ok: u64,
+    csv: &'a std::fs::File,
+}
+
+impl Queue<'_> {
+    /// Row `i` of this run is done: writes it and every waiting row after it, one `write`
+    /// per row (no buffer), so a kill leaves whole rows and at most a torn last one.
+    fn put(&mut self, i: u64, row: String, n_axes: usize, path: &Path) {
+        self.pending.insert(i, row);
+        while let Some(row) = self.pending.remove(&self.write) {
+            if let Err(e) = (&*self.csv).write_all(row.as_bytes()) {
+                self.error = self.error.take().or(Some(Error::io(path, e)));
+                return;
+            }
+            if !row_is_ok(&row, n_axes) {
+                self.not_ok += 1;
+            }
+            self.write += 1;
+        }
+    }
 }
 
 /// The row's status is `ok` (its field after the axes, plant and controller).
@@ -596,6 +662,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, plots: bool) -> Result<SweepOutcome> 
             dir: dir.clone(),
             rows: first.cases,
             not_ok,
+            resumed: 0,
             files: files.into_iter().map(|f| dir.join(f)).collect(),
         })
     })
