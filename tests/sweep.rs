@@ -485,43 +485,135 @@ values = ["x", "y", "z", "w"]
     assert_ne!(p.values(0).unwrap()[2], p.values(1).unwrap()[2]);
 }
 
+/// The ```sh blocks of docs/SWEEPS.md's Slurm section, in order (before the one-node set-up).
+fn doc_slurm_blocks() -> Vec<String> {
+    let doc = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/SWEEPS.md"))
+        .unwrap();
+    let section = &doc[doc.find("### Slurm").expect("a Slurm section")..];
+    let section = &section[..section.find("**On a single Debian machine**").unwrap()];
+    section
+        .split("```sh\n")
+        .skip(1)
+        .map(|b| b[..b.find("```").unwrap()].to_string())
+        .collect()
+}
+
+/// `text` with each (from, to) replaced; every `from` must occur (so the doc cannot drift
+/// away from what this test runs).
+fn put_in(text: &str, subs: &[(&str, &str)]) -> String {
+    subs.iter().fold(text.to_string(), |t, (from, to)| {
+        assert!(
+            t.contains(from),
+            "docs/SWEEPS.md no longer has '{from}' in:\n{t}"
+        );
+        t.replace(from, to)
+    })
+}
+
+/// Runs `script` with bash in `dir` (errexit), which must succeed.
+fn bash(dir: &Path, script: &str) {
+    let o = Command::new("bash")
+        .args(["-euo", "pipefail", "-c", script])
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{script}\n{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// Waits (up to 5 min) until `p` exists.
+fn wait_for(p: &Path) {
+    let t0 = std::time::Instant::now();
+    while !p.exists() {
+        assert!(
+            t0.elapsed().as_secs() < 300,
+            "{} did not appear",
+            p.display()
+        );
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    }
+}
+
 /// Opt-in (`FLEXARM_SLURM_TEST=1`, with `sbatch` on PATH and a running cluster; a one-node
-/// cluster is set up in docs/SWEEPS.md): `scripts/sweep.slurm` as a 3-task job array, merged,
-/// gives the unsharded run's results.csv byte for byte.
+/// cluster is set up in docs/SWEEPS.md): the Slurm section's commands as written there, with
+/// only the sweep file, its name and N = 3 put in. Shard 2/3 is killed mid-run (as a
+/// preempted task is) and submitted again by the doc's `SHARDS` line, which resumes it; then
+/// the doc's job array (whose task 2 finds its shard done) and merge line: the merged
+/// results.csv and summary.md equal the unsharded run's, byte for byte.
 #[test]
-fn slurm_job_array_merges_to_the_unsharded_run() {
+fn slurm_commands_of_the_doc_merge_to_the_unsharded_run() {
     if std::env::var_os("FLEXARM_SLURM_TEST").is_none() {
         eprintln!("skipped: set FLEXARM_SLURM_TEST=1 to submit a job array to Slurm");
         return;
     }
     let dir = scratch("slurm");
-    let f = sweep_file(&dir, "mixed", MIXED);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    // The doc's relative paths: scripts/sweep.slurm and $PWD/target/release/flexarm.
+    std::os::unix::fs::symlink(root.join("scripts"), dir.join("scripts")).unwrap();
+    let exe = Path::new(env!("CARGO_BIN_EXE_flexarm"));
+    std::fs::create_dir_all(dir.join("target")).unwrap();
+    std::os::unix::fs::symlink(exe.parent().unwrap(), dir.join("target/release")).unwrap();
+    std::fs::copy(shipped("paper_sine"), dir.join("paper_sine.toml")).unwrap();
+    let f = dir.join("small.toml");
+    let sweep = KILLABLE.replace("duration_s = 0.5", "duration_s = 2.0");
+    std::fs::write(
+        &f,
+        format!("name = \"small\"\nbase = \"paper_sine.toml\"\n{sweep}"),
+    )
+    .unwrap();
     let whole = dir.join("whole");
     sweep_ok(&whole, &f);
-    let shards = dir.join("shards");
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/sweep.slurm");
-    let o = Command::new("sbatch")
-        .args(["--wait", "--array=0-2", "--cpus-per-task=1"])
-        .arg(format!("--chdir={}", dir.display()))
-        .arg(format!(
-            "--export=ALL,FLEXARM={}",
-            env!("CARGO_BIN_EXE_flexarm")
-        ))
-        .args([s(&script), s(&f), s(&shards)])
-        .output()
-        .expect("sbatch on PATH");
-    ok(&o);
-    let merged = dir.join("merged");
-    let parts: Vec<String> = (0..3)
-        .map(|k| s(&shards.join(format!("mixed.shard-{k}-of-3"))).to_string())
-        .collect();
-    let mut args = vec!["sweep", "-q", "--no-plots", "-o", s(&merged), "merge"];
-    args.extend(parts.iter().map(String::as_str));
-    ok(&flexarm(&args));
-    assert_eq!(
-        std::fs::read(whole.join("mixed/results.csv")).unwrap(),
-        std::fs::read(merged.join("mixed/results.csv")).unwrap()
+    let blocks = doc_slurm_blocks();
+    assert_eq!(blocks.len(), 2, "{blocks:?}");
+    let file = [("scenarios/sweeps/monte_carlo.toml", "small.toml")];
+    let array = put_in(
+        &blocks[0],
+        &[
+            file[0],
+            ("--array=0-15", "--array=0-2"),
+            ("monte_carlo.shard-*-of-16", "small.shard-*-of-3"),
+        ],
     );
+    let export = array.lines().next().unwrap();
+    assert!(export.starts_with("export FLEXARM="), "{export}");
+    let again = put_in(
+        blocks[1].lines().nth(1).unwrap(),
+        &[
+            file[0],
+            ("--array=5", "--array=2"),
+            ("SHARDS=16", "SHARDS=3"),
+        ],
+    );
+    let shards = dir.join("results/shards");
+    let partial = shards.join(".small.shard-2-of-3.partial");
+    let rows = kill_after(1, &shards, &f, &["--shard", "2/3"], &partial)
+        .expect("shard 2/3 was killed before it ended");
+    bash(&dir, &format!("{export}\n{again}"));
+    wait_for(&shards.join("small.shard-2-of-3"));
+    let log = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.to_string_lossy().contains("slurm-"))
+        .expect("the task's slurm-*.out");
+    let said = std::fs::read_to_string(&log).unwrap();
+    assert!(
+        said.contains(&format!("resumed: {rows} of 4 cases")),
+        "{said}"
+    );
+    bash(&dir, &array);
+    let merged = dir.join("results/small");
+    wait_for(&merged.join("summary.md"));
+    for file in ["results.csv", "summary.md"] {
+        assert_eq!(
+            std::fs::read(whole.join("small").join(file)).unwrap(),
+            std::fs::read(merged.join(file)).unwrap(),
+            "{file}"
+        );
+    }
 }
 
 /// Every shipped sweep file passes the checks that run before any case (every axis value and
