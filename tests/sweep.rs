@@ -559,7 +559,7 @@ fn slurm_commands_of_the_doc_merge_to_the_unsharded_run() {
     std::os::unix::fs::symlink(exe.parent().unwrap(), dir.join("target/release")).unwrap();
     std::fs::copy(shipped("paper_sine"), dir.join("paper_sine.toml")).unwrap();
     let f = dir.join("small.toml");
-    let sweep = KILLABLE.replace("duration_s = 0.5", "duration_s = 2.0");
+    let sweep = killable("2.0");
     std::fs::write(
         &f,
         format!("name = \"small\"\nbase = \"paper_sine.toml\"\n{sweep}"),
@@ -755,20 +755,14 @@ fn missing_sweep_file_and_zero_jobs_are_usage_errors() {
     );
 }
 
-/// Twelve cases of 0.5 s (3 grid points × 4 draws), slow enough (about 15 ms each) to be
-/// killed between two rows with `-j 1`.
-const KILLABLE: &str = r#"
-seed = 3
-samples = 4
-[set.timing]
-duration_s = 0.5
-[[axis]]
-field = "plant.stiffness_scale"
-values = [0.8, 1.0, 1.2]
-[[axis]]
-field = "plant.disturbance.amplitude"
-draw = { dist = "uniform", low = 0.0, high = 1.0 }
-"#;
+/// [`MIXED`] with 4 draws and `duration_s` per case: twelve cases; at 0.5 s (about 15 ms each)
+/// slow enough to be killed between two rows with `-j 1`.
+fn killable(duration_s: &str) -> String {
+    MIXED
+        .replace("seed = 7", "seed = 3")
+        .replace("samples = 3", "samples = 4")
+        .replace("duration_s = 0.05", &format!("duration_s = {duration_s}"))
+}
 
 /// Whole rows (newline-terminated lines after the header) in the file at `p`; 0 if absent.
 fn whole_rows(p: &Path) -> u64 {
@@ -836,7 +830,7 @@ fn resume(out: &Path, file: &Path, extra: &[&str]) -> Output {
 #[test]
 fn killed_sweeps_resume_to_the_uninterrupted_results() {
     let dir = scratch("resume");
-    let f = sweep_file(&dir, "kill", KILLABLE);
+    let f = sweep_file(&dir, "kill", &killable("0.5"));
     let whole = dir.join("whole");
     sweep_ok(&whole, &f);
     let mut killed = 0;
@@ -885,7 +879,7 @@ fn killed_sweeps_resume_to_the_uninterrupted_results() {
 #[test]
 fn a_torn_last_row_is_dropped_on_resume() {
     let dir = scratch("torn");
-    let f = sweep_file(&dir, "torn", KILLABLE);
+    let f = sweep_file(&dir, "torn", &killable("0.5"));
     let whole = dir.join("whole");
     sweep_ok(&whole, &f);
     let shards = dir.join("shards");
@@ -945,7 +939,10 @@ fn a_torn_last_row_is_dropped_on_resume() {
 fn resume_refuses_what_differs_and_a_plain_rerun_names_the_leftovers() {
     let dir = scratch("refuse");
     std::fs::copy(shipped("paper_sine"), dir.join("paper_sine.toml")).unwrap();
-    let text = format!("name = \"refuse\"\nbase = \"paper_sine.toml\"\n{KILLABLE}");
+    let text = format!(
+        "name = \"refuse\"\nbase = \"paper_sine.toml\"\n{}",
+        killable("0.5")
+    );
     let f = dir.join("refuse.toml");
     std::fs::write(&f, &text).unwrap();
     let whole = dir.join("whole");
@@ -969,37 +966,27 @@ fn resume_refuses_what_differs_and_a_plain_rerun_names_the_leftovers() {
         "{err}"
     );
     assert_eq!(std::fs::read(partial.join("results.csv")).unwrap(), before);
-    // Another seed: the sweep file differs.
-    std::fs::write(&f, text.replace("seed = 3", "seed = 4")).unwrap();
-    let err = refused(resume(&out, &f, &[]), "seed");
-    assert!(
-        err.contains("sweep file") && err.contains("differs"),
-        "{err}"
-    );
-    std::fs::write(&f, &text).unwrap();
-    // The base scenario edited.
+    // Each file edited in turn, then restored: --resume says what differs.
+    let edited_refused = |file: &Path, edited: String, what: &str, words: &[&str]| {
+        let orig = std::fs::read(file).unwrap();
+        std::fs::write(file, edited).unwrap();
+        let err = refused(resume(&out, &f, &[]), what);
+        assert!(words.iter().all(|w| err.contains(w)), "{what}: {err}");
+        std::fs::write(file, orig).unwrap();
+    };
+    let seed = text.replace("seed = 3", "seed = 4");
+    edited_refused(&f, seed, "seed", &["sweep file", "differs"]);
     let base = dir.join("paper_sine.toml");
-    let base_text = std::fs::read_to_string(&base).unwrap();
-    std::fs::write(
-        &base,
-        base_text.replace("Scenario I:", "Scenario I (edited):"),
-    )
-    .unwrap();
-    let err = refused(resume(&out, &f, &[]), "base");
-    assert!(
-        err.contains("base scenario") && err.contains("differs"),
-        "{err}"
-    );
-    std::fs::write(&base, &base_text).unwrap();
+    let base_text = std::fs::read_to_string(&base)
+        .unwrap()
+        .replace("Scenario I:", "Scenario I (edited):");
+    edited_refused(&base, base_text, "base", &["base scenario", "differs"]);
     // Another build: the manifest names a build this binary is not.
     let m = partial.join("resume.json");
-    let manifest = std::fs::read_to_string(&m).unwrap();
-    let mut json: serde_json::Value = serde_json::from_str(&manifest).unwrap();
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&m).unwrap()).unwrap();
     json["build"] = "0123456789abcdef".into();
-    std::fs::write(&m, json.to_string()).unwrap();
-    let err = refused(resume(&out, &f, &[]), "binary");
-    assert!(err.contains("not the binary"), "{err}");
-    std::fs::write(&m, &manifest).unwrap();
+    edited_refused(&m, json.to_string(), "binary", &["not the binary"]);
     ok(&resume(&out, &f, &[]));
     assert_eq!(
         std::fs::read(whole.join("refuse/results.csv")).unwrap(),
