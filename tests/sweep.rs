@@ -485,43 +485,135 @@ values = ["x", "y", "z", "w"]
     assert_ne!(p.values(0).unwrap()[2], p.values(1).unwrap()[2]);
 }
 
+/// The ```sh blocks of docs/SWEEPS.md's Slurm section, in order (before the one-node set-up).
+fn doc_slurm_blocks() -> Vec<String> {
+    let doc = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/SWEEPS.md"))
+        .unwrap();
+    let section = &doc[doc.find("### Slurm").expect("a Slurm section")..];
+    let section = &section[..section.find("**On a single Debian machine**").unwrap()];
+    section
+        .split("```sh\n")
+        .skip(1)
+        .map(|b| b[..b.find("```").unwrap()].to_string())
+        .collect()
+}
+
+/// `text` with each (from, to) replaced; every `from` must occur (so the doc cannot drift
+/// away from what this test runs).
+fn put_in(text: &str, subs: &[(&str, &str)]) -> String {
+    subs.iter().fold(text.to_string(), |t, (from, to)| {
+        assert!(
+            t.contains(from),
+            "docs/SWEEPS.md no longer has '{from}' in:\n{t}"
+        );
+        t.replace(from, to)
+    })
+}
+
+/// Runs `script` with bash in `dir` (errexit), which must succeed.
+fn bash(dir: &Path, script: &str) {
+    let o = Command::new("bash")
+        .args(["-euo", "pipefail", "-c", script])
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{script}\n{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// Waits (up to 5 min) until `p` exists.
+fn wait_for(p: &Path) {
+    let t0 = std::time::Instant::now();
+    while !p.exists() {
+        assert!(
+            t0.elapsed().as_secs() < 300,
+            "{} did not appear",
+            p.display()
+        );
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    }
+}
+
 /// Opt-in (`FLEXARM_SLURM_TEST=1`, with `sbatch` on PATH and a running cluster; a one-node
-/// cluster is set up in docs/SWEEPS.md): `scripts/sweep.slurm` as a 3-task job array, merged,
-/// gives the unsharded run's results.csv byte for byte.
+/// cluster is set up in docs/SWEEPS.md): the Slurm section's commands as written there, with
+/// only the sweep file, its name and N = 3 put in. Shard 2/3 is killed mid-run (as a
+/// preempted task is) and submitted again by the doc's `SHARDS` line, which resumes it; then
+/// the doc's job array (whose task 2 finds its shard done) and merge line: the merged
+/// results.csv and summary.md equal the unsharded run's, byte for byte.
 #[test]
-fn slurm_job_array_merges_to_the_unsharded_run() {
+fn slurm_commands_of_the_doc_merge_to_the_unsharded_run() {
     if std::env::var_os("FLEXARM_SLURM_TEST").is_none() {
         eprintln!("skipped: set FLEXARM_SLURM_TEST=1 to submit a job array to Slurm");
         return;
     }
     let dir = scratch("slurm");
-    let f = sweep_file(&dir, "mixed", MIXED);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    // The doc's relative paths: scripts/sweep.slurm and $PWD/target/release/flexarm.
+    std::os::unix::fs::symlink(root.join("scripts"), dir.join("scripts")).unwrap();
+    let exe = Path::new(env!("CARGO_BIN_EXE_flexarm"));
+    std::fs::create_dir_all(dir.join("target")).unwrap();
+    std::os::unix::fs::symlink(exe.parent().unwrap(), dir.join("target/release")).unwrap();
+    std::fs::copy(shipped("paper_sine"), dir.join("paper_sine.toml")).unwrap();
+    let f = dir.join("small.toml");
+    let sweep = killable("2.0");
+    std::fs::write(
+        &f,
+        format!("name = \"small\"\nbase = \"paper_sine.toml\"\n{sweep}"),
+    )
+    .unwrap();
     let whole = dir.join("whole");
     sweep_ok(&whole, &f);
-    let shards = dir.join("shards");
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/sweep.slurm");
-    let o = Command::new("sbatch")
-        .args(["--wait", "--array=0-2", "--cpus-per-task=1"])
-        .arg(format!("--chdir={}", dir.display()))
-        .arg(format!(
-            "--export=ALL,FLEXARM={}",
-            env!("CARGO_BIN_EXE_flexarm")
-        ))
-        .args([s(&script), s(&f), s(&shards)])
-        .output()
-        .expect("sbatch on PATH");
-    ok(&o);
-    let merged = dir.join("merged");
-    let parts: Vec<String> = (0..3)
-        .map(|k| s(&shards.join(format!("mixed.shard-{k}-of-3"))).to_string())
-        .collect();
-    let mut args = vec!["sweep", "-q", "--no-plots", "-o", s(&merged), "merge"];
-    args.extend(parts.iter().map(String::as_str));
-    ok(&flexarm(&args));
-    assert_eq!(
-        std::fs::read(whole.join("mixed/results.csv")).unwrap(),
-        std::fs::read(merged.join("mixed/results.csv")).unwrap()
+    let blocks = doc_slurm_blocks();
+    assert_eq!(blocks.len(), 2, "{blocks:?}");
+    let file = [("scenarios/sweeps/monte_carlo.toml", "small.toml")];
+    let array = put_in(
+        &blocks[0],
+        &[
+            file[0],
+            ("--array=0-15", "--array=0-2"),
+            ("monte_carlo.shard-*-of-16", "small.shard-*-of-3"),
+        ],
     );
+    let export = array.lines().next().unwrap();
+    assert!(export.starts_with("export FLEXARM="), "{export}");
+    let again = put_in(
+        blocks[1].lines().nth(1).unwrap(),
+        &[
+            file[0],
+            ("--array=5", "--array=2"),
+            ("SHARDS=16", "SHARDS=3"),
+        ],
+    );
+    let shards = dir.join("results/shards");
+    let partial = shards.join(".small.shard-2-of-3.partial");
+    let rows = kill_after(1, &shards, &f, &["--shard", "2/3"], &partial)
+        .expect("shard 2/3 was killed before it ended");
+    bash(&dir, &format!("{export}\n{again}"));
+    wait_for(&shards.join("small.shard-2-of-3"));
+    let log = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.to_string_lossy().contains("slurm-"))
+        .expect("the task's slurm-*.out");
+    let said = std::fs::read_to_string(&log).unwrap();
+    assert!(
+        said.contains(&format!("resumed: {rows} of 4 cases")),
+        "{said}"
+    );
+    bash(&dir, &array);
+    let merged = dir.join("results/small");
+    wait_for(&merged.join("summary.md"));
+    for file in ["results.csv", "summary.md"] {
+        assert_eq!(
+            std::fs::read(whole.join("small").join(file)).unwrap(),
+            std::fs::read(merged.join(file)).unwrap(),
+            "{file}"
+        );
+    }
 }
 
 /// Every shipped sweep file passes the checks that run before any case (every axis value and
@@ -660,5 +752,244 @@ fn missing_sweep_file_and_zero_jobs_are_usage_errors() {
     assert!(
         out.contains("merged 1 shard folder(s): 1 cases") && !out.contains(" s;"),
         "{out}"
+    );
+}
+
+/// [`MIXED`] with 4 draws and `duration_s` per case: twelve cases; at 0.5 s (about 15 ms each)
+/// slow enough to be killed between two rows with `-j 1`.
+fn killable(duration_s: &str) -> String {
+    MIXED
+        .replace("seed = 7", "seed = 3")
+        .replace("samples = 3", "samples = 4")
+        .replace("duration_s = 0.05", &format!("duration_s = {duration_s}"))
+}
+
+/// Whole rows (newline-terminated lines after the header) in the file at `p`; 0 if absent.
+fn whole_rows(p: &Path) -> u64 {
+    std::fs::read(p)
+        .map(|b| b.iter().filter(|&&c| c == b'\n').count().saturating_sub(1) as u64)
+        .unwrap_or(0)
+}
+
+/// Starts `flexarm sweep -q --no-plots -j 1 -o OUT FILE EXTRA...`, waits until the partial
+/// folder `partial` holds at least `k` whole rows, and kills it (SIGKILL); returns the whole
+/// rows then, or None if the run ended before it could be killed.
+fn kill_after(k: u64, out: &Path, file: &Path, extra: &[&str], partial: &Path) -> Option<u64> {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args([
+            "sweep",
+            "-q",
+            "--no-plots",
+            "-j",
+            "1",
+            "-o",
+            s(out),
+            s(file),
+        ])
+        .args(extra)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let csv = partial.join("results.csv");
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            return None;
+        }
+        if csv.is_file() && whole_rows(&csv) >= k {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    child.kill().unwrap(); // SIGKILL on Unix
+    child.wait().unwrap();
+    Some(whole_rows(&csv))
+}
+
+/// `flexarm sweep -q --no-plots -j 2 -o OUT FILE --resume EXTRA...`.
+fn resume(out: &Path, file: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "sweep",
+        "-q",
+        "--no-plots",
+        "-j",
+        "2",
+        "-o",
+        s(out),
+        s(file),
+    ];
+    args.push("--resume");
+    args.extend(extra);
+    flexarm(&args)
+}
+
+/// A sweep killed (SIGKILL) after k finished cases, for several k (0: before its first row),
+/// then resumed with another thread count, writes the uninterrupted run's results.csv and
+/// summary.md byte for byte, keeps every whole row the killed run wrote, and leaves no
+/// hidden folder behind.
+#[test]
+fn killed_sweeps_resume_to_the_uninterrupted_results() {
+    let dir = scratch("resume");
+    let f = sweep_file(&dir, "kill", &killable("0.5"));
+    let whole = dir.join("whole");
+    sweep_ok(&whole, &f);
+    let mut killed = 0;
+    for k in [0, 1, 4, 8] {
+        let out = dir.join(format!("k{k}"));
+        let partial = out.join(".kill.partial");
+        let Some(rows) = kill_after(k, &out, &f, &[], &partial) else {
+            continue; // finished before the kill: nothing to resume
+        };
+        killed += 1;
+        assert!(
+            rows >= k && !out.join("kill").exists(),
+            "k = {k}: {rows} rows"
+        );
+        let o = resume(&out, &f, &[]);
+        ok(&o);
+        let said = String::from_utf8_lossy(&o.stdout);
+        if rows > 0 {
+            assert!(
+                said.contains(&format!("resumed: {rows} of 12 cases were done")),
+                "k = {k}: {said}"
+            );
+        }
+        for file in ["results.csv", "summary.md"] {
+            assert_eq!(
+                std::fs::read(whole.join("kill").join(file)).unwrap(),
+                std::fs::read(out.join("kill").join(file)).unwrap(),
+                "k = {k}: {file}"
+            );
+        }
+        let names: Vec<String> = std::fs::read_dir(&out)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["kill"], "k = {k}");
+    }
+    assert!(
+        killed >= 3,
+        "only {killed} of 4 runs could be killed before they ended"
+    );
+}
+
+/// A shard killed after 2 rows whose last row is then torn (cut mid-line, as a kill during
+/// its write leaves it): the resumed shard drops the torn line, runs that case again, and
+/// merges with the other shard into the unsharded results.csv byte for byte.
+#[test]
+fn a_torn_last_row_is_dropped_on_resume() {
+    let dir = scratch("torn");
+    let f = sweep_file(&dir, "torn", &killable("0.5"));
+    let whole = dir.join("whole");
+    sweep_ok(&whole, &f);
+    let shards = dir.join("shards");
+    let partial = shards.join(".torn.shard-1-of-2.partial");
+    let rows = kill_after(2, &shards, &f, &["--shard", "1/2"], &partial)
+        .expect("the shard was killed before it ended");
+    let csv = partial.join("results.csv");
+    let mut bytes = std::fs::read(&csv).unwrap();
+    bytes.truncate(bytes.iter().rposition(|&b| b == b'\n').unwrap() + 1);
+    let header = bytes.iter().position(|&b| b == b'\n').unwrap() + 1;
+    assert!(bytes.len() > header + 20 && rows >= 2, "{rows} rows");
+    // Cut the last whole row in the middle: the file ends in a torn line.
+    let last = bytes[..bytes.len() - 1]
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .unwrap()
+        + 1;
+    let cut = last + (bytes.len() - last) / 2;
+    std::fs::write(&csv, &bytes[..cut]).unwrap();
+    let o = resume(&shards, &f, &["--shard", "1/2"]);
+    ok(&o);
+    assert!(
+        String::from_utf8_lossy(&o.stdout)
+            .contains(&format!("resumed: {} of 6 cases were done", rows - 1)),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    ok(&flexarm(&[
+        "sweep",
+        "-q",
+        "--no-plots",
+        "-o",
+        s(&shards),
+        "--shard",
+        "0/2",
+        s(&f),
+    ]));
+    let merged = dir.join("merged");
+    ok(&merge(
+        &merged,
+        &[
+            s(&shards.join("torn.shard-0-of-2")),
+            s(&shards.join("torn.shard-1-of-2")),
+        ],
+    ));
+    assert_eq!(
+        std::fs::read(whole.join("torn/results.csv")).unwrap(),
+        std::fs::read(merged.join("torn/results.csv")).unwrap()
+    );
+}
+
+/// The leftovers of a killed run: a plain rerun stops (exit 2) naming the partial folder, how
+/// to resume it and how to remove it, and leaves it as it was; `--resume` refuses a changed
+/// sweep file, a changed base scenario and another binary (exit 2, saying which), and once
+/// they are restored it resumes to the uninterrupted results.csv.
+#[test]
+fn resume_refuses_what_differs_and_a_plain_rerun_names_the_leftovers() {
+    let dir = scratch("refuse");
+    std::fs::copy(shipped("paper_sine"), dir.join("paper_sine.toml")).unwrap();
+    let text = format!(
+        "name = \"refuse\"\nbase = \"paper_sine.toml\"\n{}",
+        killable("0.5")
+    );
+    let f = dir.join("refuse.toml");
+    std::fs::write(&f, &text).unwrap();
+    let whole = dir.join("whole");
+    sweep_ok(&whole, &f);
+    let out = dir.join("out");
+    let partial = out.join(".refuse.partial");
+    kill_after(1, &out, &f, &[], &partial).expect("the run was killed before it ended");
+    let before = std::fs::read(partial.join("results.csv")).unwrap();
+    let refused = |o: Output, what: &str| {
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(2), "{what}: {err}");
+        assert!(err.contains(s(&partial)), "{what}: {err}");
+        err
+    };
+    let err = refused(
+        flexarm(&["sweep", "-q", "--no-plots", "-o", s(&out), s(&f)]),
+        "rerun",
+    );
+    assert!(
+        err.contains("interrupted run") && err.contains("--resume") && err.contains("rm -r"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(partial.join("results.csv")).unwrap(), before);
+    // Each file edited in turn, then restored: --resume says what differs.
+    let edited_refused = |file: &Path, edited: String, what: &str, words: &[&str]| {
+        let orig = std::fs::read(file).unwrap();
+        std::fs::write(file, edited).unwrap();
+        let err = refused(resume(&out, &f, &[]), what);
+        assert!(words.iter().all(|w| err.contains(w)), "{what}: {err}");
+        std::fs::write(file, orig).unwrap();
+    };
+    let seed = text.replace("seed = 3", "seed = 4");
+    edited_refused(&f, seed, "seed", &["sweep file", "differs"]);
+    let base = dir.join("paper_sine.toml");
+    let base_text = std::fs::read_to_string(&base)
+        .unwrap()
+        .replace("Scenario I:", "Scenario I (edited):");
+    edited_refused(&base, base_text, "base", &["base scenario", "differs"]);
+    // Another build: the manifest names a build this binary is not.
+    let m = partial.join("resume.json");
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&m).unwrap()).unwrap();
+    json["build"] = "0123456789abcdef".into();
+    edited_refused(&m, json.to_string(), "binary", &["not the binary"]);
+    ok(&resume(&out, &f, &[]));
+    assert_eq!(
+        std::fs::read(whole.join("refuse/results.csv")).unwrap(),
+        std::fs::read(out.join("refuse/results.csv")).unwrap()
     );
 }
