@@ -233,6 +233,53 @@ fn at_period(sc: &Scenario, t: f64) -> Result<Scenario> {
         .set("timing.substeps", toml::Value::Integer(m as i64))
 }
 
+/// `base` with the fields `draws` drawn for episode `episode` of the series `seed`: draw i
+/// from the stream (seed, episode, 1 + i). Returns the scenario and the drawn values.
+pub fn randomized(
+    base: &Scenario,
+    draws: &[(String, DrawSpec)],
+    seed: u64,
+    episode: u64,
+) -> Result<(Scenario, Vec<f64>)> {
+    let mut sc = base.clone();
+    let mut drawn = Vec::with_capacity(draws.len());
+    for (i, (field, d)) in draws.iter().enumerate() {
+        let mut rng = SplitMix64::stream(seed, episode, 1 + i as u64);
+        let v = draw(d, &mut rng)?;
+        sc = sc.set(field, v.into()).map_err(|e| match e {
+            Error::Scenario { field, message, .. } => {
+                Error::Usage(format!("randomize['{field}']: {message}"))
+            }
+            other => other,
+        })?;
+        drawn.push(v);
+    }
+    Ok((sc, drawn))
+}
+
+/// The sensors' noise seed of episode `episode` of the series `seed`: the first number of the
+/// stream (seed, episode, 0), shifted to 63 bits so that it is a valid `sensors.seed`.
+pub fn noise_seed(seed: u64, episode: u64) -> u64 {
+    SplitMix64::stream(seed, episode, 0).next_u64() >> 1
+}
+
+/// The plain scenario whose run is the first episode of `seed` of an [`Episode`] of `task`
+/// with `draws`: the draws applied (sorted by field, as [`Episode::new`] sorts them) and the
+/// sensors' seed set. `flexarm evaluate` runs it; its [`Task::episode_return`] is the
+/// episode's return under the same inputs.
+pub fn episode_scenario(task: &Task, draws: &[(String, DrawSpec)], seed: u64) -> Result<Scenario> {
+    let mut sorted = draws.to_vec();
+    sorted.sort_by(|a, b| a.0.cmp(&b.0));
+    let (mut sc, _) = randomized(&task.scenario, &sorted, seed, 0)?;
+    if sc.sim.sensors.is_some() {
+        sc = sc.set(
+            "sensors.seed",
+            toml::Value::Integer(noise_seed(seed, 0) as i64),
+        )?;
+    }
+    Ok(sc)
+}
+
 /// What a step gives back besides the observation.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Transition {
@@ -291,26 +338,14 @@ impl Episode {
         Ok(ep)
     }
 
-    /// The task's scenario with this episode's draws applied (`seed`, `episode`): draw i from
-    /// the stream (seed, episode, 1 + i).
+    /// The task's scenario with this episode's draws applied ([`randomized`]), if it has any.
     fn randomized(&mut self, seed: u64, episode: u64) -> Result<Option<Scenario>> {
         if self.draws.is_empty() {
             self.drawn.clear();
             return Ok(None);
         }
-        let mut sc = self.task.scenario.clone();
-        self.drawn.clear();
-        for (i, (field, d)) in self.draws.iter().enumerate() {
-            let mut rng = SplitMix64::stream(seed, episode, 1 + i as u64);
-            let v = draw(d, &mut rng)?;
-            sc = sc.set(field, v.into()).map_err(|e| match e {
-                Error::Scenario { field, message, .. } => {
-                    Error::Usage(format!("randomize['{field}']: {message}"))
-                }
-                other => other,
-            })?;
-            self.drawn.push(v);
-        }
+        let (sc, drawn) = randomized(&self.task.scenario, &self.draws, seed, episode)?;
+        self.drawn = drawn;
         Ok(Some(sc))
     }
 
@@ -410,7 +445,7 @@ impl Episode {
     /// The sensors' noise seed of this episode: the first number of the stream (seed,
     /// episode, 0), shifted to 63 bits so that it is a valid `sensors.seed` of a scenario file.
     pub fn noise_seed(&self) -> u64 {
-        SplitMix64::stream(self.seed, self.episode, 0).next_u64() >> 1
+        noise_seed(self.seed, self.episode)
     }
 
     /// The task.
@@ -479,9 +514,8 @@ mod tests {
                     break;
                 }
             }
-            let seed = toml::Value::Integer(ep.noise_seed() as i64);
-            let same_noise = task.scenario.set("sensors.seed", seed).unwrap();
-            let plain = same_noise.run(&mut |_| {}).unwrap();
+            let plain = episode_scenario(&task, &[], 0).unwrap();
+            let plain = plain.run(&mut |_| {}).unwrap();
             let ret_plain = task.episode_return(&plain);
             println!("{}: return {ret:.6}, mean cost {costs:.6e}", entry.id);
             assert!(
@@ -509,11 +543,67 @@ mod tests {
         assert!(tr.terminated && !tr.truncated);
         assert!(ep.stop_reason().unwrap().contains("diverged"));
         let all = -task.cost_cap() / task.entry.cost_ref;
-        assert!((tr.reward - all).abs() <= 1e-12 * all.abs(), "{}", tr.reward);
+        assert!(
+            (tr.reward - all).abs() <= 1e-12 * all.abs(),
+            "{}",
+            tr.reward
+        );
         assert!(ep.step(&[0.0]).is_err(), "an ended episode refuses a step");
         let plain = task.scenario.run(&mut |_| {}).unwrap();
         assert!(plain.stopped.is_some());
         let r = task.episode_return(&plain);
         assert!((r - all).abs() <= 1e-12 * all.abs(), "{r}");
+    }
+
+    /// A randomized episode (stiffness and disturbance drawn, rig noise) is the plain run of
+    /// [`episode_scenario`] of the same seed: the LQR fed through the episode returns what
+    /// [`Task::episode_return`] gives the plain run, to 1e-12 relative (the same loop; the
+    /// sum is taken in the same order).
+    #[test]
+    fn a_randomized_episode_is_its_episode_scenario() {
+        let task = Arc::new(
+            Task::new(
+                "SRV02RigSine-v0",
+                &TaskOptions {
+                    duration: Some(1.0),
+                    ..Default::default()
+                },
+            )
+            .unwrap(),
+        );
+        let draws = vec![
+            (
+                "plant.stiffness_scale".to_string(),
+                DrawSpec::Uniform {
+                    low: 0.8,
+                    high: 1.2,
+                },
+            ),
+            (
+                "plant.disturbance.amplitude".to_string(),
+                DrawSpec::Uniform {
+                    low: 0.0,
+                    high: 1.0,
+                },
+            ),
+        ];
+        let law = task.scenario.controller().unwrap();
+        let mut ep = Episode::new(task.clone(), draws.clone()).unwrap();
+        ep.reset(Some(3)).unwrap();
+        let mut ev = Eval::new(1, 0).with_workspace_of(law.as_ref());
+        let mut ret = 0.0;
+        loop {
+            let st = ep.stepper();
+            law.eval(st.time(), st.measured(), st.references(), &[], &mut ev);
+            let tr = ep.step(&[ev.stages[0].u / task.limits()[0]]).unwrap();
+            ret += tr.reward;
+            if tr.truncated {
+                break;
+            }
+        }
+        let sc = episode_scenario(&task, &draws, 3).unwrap();
+        assert_ne!(sc.spec.plant.stiffness_scale, 1.0);
+        let plain = task.episode_return(&sc.run(&mut |_| {}).unwrap());
+        assert!((ret - plain).abs() <= 1e-12 * ret.abs(), "{ret} vs {plain}");
     }
 }

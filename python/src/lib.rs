@@ -665,13 +665,14 @@ fn rollout(
         .collect())
 }
 
-/// sweep(file, laws=None, out="results", plots=False, threads=None) → the results folder:
-/// runs a sweep file as `flexarm sweep` does (results.csv, summary.md, plots) and returns
-/// out/<sweep name>. `laws` maps a name to a Python controller that the sweep's controller
-/// tables name with `{ kind = "user", name = "…" }`; each case gets its own copy
-/// (copy.deepcopy).
+/// sweep(file, laws=None, out="results", plots=False, threads=None, resume=False) → the
+/// results folder: runs a sweep file as `flexarm sweep` does (results.csv, summary.md, plots)
+/// and returns out/<sweep name>. resume=True continues an interrupted run of the same file
+/// from the rows it wrote (`flexarm sweep --resume`; docs/SWEEPS.md). `laws` maps a name to a
+/// Python controller that the sweep's controller tables name with
+/// `{ kind = "user", name = "…" }`; each case gets its own copy (copy.deepcopy).
 #[pyfunction]
-#[pyo3(signature = (file, laws=None, out=PathBuf::from("results"), plots=false, threads=None))]
+#[pyo3(signature = (file, laws=None, out=PathBuf::from("results"), plots=false, threads=None, resume=false))]
 fn sweep(
     py: Python<'_>,
     file: PathBuf,
@@ -679,6 +680,7 @@ fn sweep(
     out: PathBuf,
     plots: bool,
     threads: Option<usize>,
+    resume: bool,
 ) -> PyResult<String> {
     use flexarm::scenario::{ArmCache, ResolveOptions, UserLaw};
     use flexarm::sweep::{self, Sweep, SweepOptions};
@@ -703,6 +705,7 @@ fn sweep(
     let opts = SweepOptions {
         progress: false,
         plots,
+        resume,
         ..Default::default()
     };
     let pool = rayon::ThreadPoolBuilder::new()
