@@ -63,7 +63,17 @@ pub const SCENARIOS: &[(&str, &str)] = embed![
 
 /// The task registry (`flexarm::task`) and the published benchmark suites
 /// (`flexarm::leaderboard`), by path.
-pub const TASK_FILES: &[(&str, &str)] = embed!["scenarios/tasks/tasks.toml",];
+pub const TASK_FILES: &[(&str, &str)] = embed![
+    "scenarios/tasks/tasks.toml",
+    "scenarios/suites/paper-v1.toml",
+    "scenarios/suites/paper-v1.reference.csv",
+    "scenarios/suites/rig-v1.toml",
+    "scenarios/suites/rig-v1.reference.csv",
+    "scenarios/suites/nlink-v1.toml",
+    "scenarios/suites/nlink-v1.reference.csv",
+    "scenarios/suites/robustness-v1.toml",
+    "scenarios/suites/robustness-v1.reference.csv",
+];
 
 /// The SRV02 + rotary flexible joint URDF (the built-in arm, `plant.urdf = "builtin"`) and the
 /// name it is reported under in errors and resolved scenarios.

@@ -71,6 +71,7 @@ pub mod dynamics;
 pub mod embedded;
 pub mod error;
 pub mod experiment;
+pub mod leaderboard;
 pub mod metrics;
 pub mod model;
 pub mod numerics;

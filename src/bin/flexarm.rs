@@ -199,6 +199,41 @@ Exit codes: 0 written; 1 I/O failure; 2 bad input (spec file or arguments)."
         #[arg(long)]
         print_spec: bool,
     },
+    /// Rank a controller on a published benchmark suite, beside the suite's baselines.
+    #[command(
+        long_about = "Run a controller on every task, plant and seed of a benchmark suite and rank it beside the suite's baselines: writes <out>/leaderboard-<suite>/leaderboard.md (the ranking, then per task and plant: the episode return, rms e1, max |e1| after 0.5 s, residual α, the input's total variation, failures, barrier escapes, time over the task's deflection limit) and leaderboard.csv (one row per controller, every number in full precision), and prints the ranking.
+
+Suites (scenarios/suites/; a published suite never changes, a change is a new version): paper-v1 (the paper's sine and square at 1 kHz, both plants), rig-v1 (the 1 kHz rig: encoders, noise, DAC, delay; 4 seeds), nlink-v1 (the 2DSFL and the vertical 4-stage chain, both plants), robustness-v1 (stiffness ±20 %, disturbance and friction drawn; 8 seeds). The tasks are the Gymnasium tasks of the Python package (docs/TASKS.md): each run is the task's scenario file with the controller in place of its [controller], so `flexarm run` reproduces any cell.
+
+The baselines' rows come from the suite's committed reference file (scenarios/suites/<suite>.reference.csv); --recompute-baselines runs them instead, and --baselines-only writes only them (the rows a reference file holds). A Python controller is ranked with flexarm.evaluate.
+
+Examples:
+  flexarm evaluate --suite paper-v1 --controller pole_placement --label my_poles
+  flexarm evaluate --suite nlink-v1 --controller-file my_law.toml
+
+Exit codes: 0 ranked (a controller that diverges is a result: its failures count); 1 I/O failure; 2 bad input."
+    )]
+    Evaluate {
+        /// A published suite (paper-v1, rig-v1, nlink-v1, robustness-v1) or a suite file.
+        #[arg(long, default_value = "paper-v1")]
+        suite: String,
+        /// A built-in law by its kind (lqr, pole_placement, pid, motor_pd, decoupled_lqr,
+        /// barrier_ismc, …), with its default gains.
+        #[arg(long, conflicts_with = "controller_file")]
+        controller: Option<String>,
+        /// A TOML file holding a [controller] table (a scenario's syntax, scenarios/README.md).
+        #[arg(long, value_name = "FILE")]
+        controller_file: Option<PathBuf>,
+        /// The controller's label in the tables (default: its kind, or the file's stem).
+        #[arg(long)]
+        label: Option<String>,
+        /// Run the baselines too instead of reading their rows from the suite's reference file.
+        #[arg(long)]
+        recompute_baselines: bool,
+        /// Run only the baselines (the rows of the suite's reference file).
+        #[arg(long, conflicts_with_all = ["controller", "controller_file"])]
+        baselines_only: bool,
+    },
     /// Parameter sweeps and Monte Carlo studies of one scenario (a sweep file, TOML).
     #[command(
         long_about = "Run a sweep file: one base scenario, [[axis]] tables that vary fields of its TOML (grid values, ranges, seeded random draws), every case in parallel (--jobs). The sweep file is checked before any case runs: every axis value is resolved on the base scenario, and so are the corners; a bad file stops with exit code 2 and an error naming the file, the axis and the fix, before anything is written. The total work (controller ticks over all cases) must stay under --max-total-ticks.
@@ -368,6 +403,25 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
     if let Some(Command::Sweep(args)) = &cli.command {
         return run_sweep(args, &arms, &cli.common);
     }
+    if let Some(Command::Evaluate {
+        suite,
+        controller,
+        controller_file,
+        label,
+        recompute_baselines,
+        baselines_only,
+    }) = &cli.command
+    {
+        return run_evaluate(
+            suite,
+            controller.as_deref(),
+            controller_file.as_deref(),
+            label.as_deref(),
+            *recompute_baselines || *baselines_only,
+            *baselines_only,
+            &cli.common,
+        );
+    }
     let scenarios = match &cli.command {
         None => on_plants(
             Scenario::embedded_in(&arms)?,
@@ -410,11 +464,124 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
             };
             return run_validate(&opts, &cli.common);
         }
-        Some(Command::Compare { .. } | Command::Arm { .. } | Command::Sweep(_)) => {
+        Some(
+            Command::Compare { .. }
+            | Command::Arm { .. }
+            | Command::Sweep(_)
+            | Command::Evaluate { .. },
+        ) => {
             unreachable!("dispatched above")
         }
     };
     run_and_report(&scenarios, &cli.common)
+}
+
+/// `flexarm evaluate`.
+fn run_evaluate(
+    suite: &str,
+    controller: Option<&str>,
+    controller_file: Option<&std::path::Path>,
+    label: Option<&str>,
+    recompute: bool,
+    baselines_only: bool,
+    common: &Common,
+) -> Result<ExitCode> {
+    use flexarm::leaderboard::{self, Contender, Law, Suite};
+    let suite = if suite.ends_with(".toml") || std::path::Path::new(suite).exists() {
+        Suite::from_file(std::path::Path::new(suite))?
+    } else {
+        Suite::builtin(suite)?
+    };
+    let contenders = match (controller, controller_file) {
+        _ if baselines_only => vec![],
+        (Some(kind), _) => {
+            let mut t = toml::Table::new();
+            t.insert("kind".into(), toml::Value::String(kind.to_string()));
+            vec![Contender {
+                label: label.unwrap_or(kind).to_string(),
+                law: Law::Table(toml::Value::Table(t)),
+            }]
+        }
+        (None, Some(file)) => {
+            let text = std::fs::read_to_string(file)
+                .map_err(|e| Error::Usage(format!("{}: {e}", file.display())))?;
+            let doc: toml::Table = toml::from_str(&text).map_err(|e| {
+                flexarm::scenario::toml_error(&text, &file.display().to_string(), &e)
+            })?;
+            let Some(table) = doc.get("controller").filter(|v| v.is_table()) else {
+                return Err(Error::Usage(format!(
+                    "{}: no [controller] table; write one as in a scenario file (kind = \"…\" and its gains)",
+                    file.display()
+                )));
+            };
+            vec![Contender {
+                label: label
+                    .map(str::to_string)
+                    .unwrap_or_else(|| flexarm::text::file_stem(file)),
+                law: Law::Table(table.clone()),
+            }]
+        }
+        (None, None) => {
+            return Err(Error::Usage(
+                "give --controller KIND, --controller-file FILE or --baselines-only".into(),
+            ))
+        }
+    };
+    let dir = common.out.join(format!("leaderboard-{}", suite.spec.name));
+    let runs = (suite.spec.tasks.len() * suite.spec.plants.len()) as u64
+        * suite.spec.seeds
+        * (contenders.len() as u64
+            + if recompute {
+                suite.spec.baseline.len() as u64
+            } else {
+                0
+            });
+    let bar = flexarm::progress::bar(runs, !common.quiet, "{bar:40} {pos}/{len} runs {elapsed}");
+    let t0 = std::time::Instant::now();
+    let (rows, files) = if baselines_only {
+        let rows = leaderboard::evaluate_rows(&suite, &leaderboard::baselines(&suite), &|_, _| {
+            bar.inc(1)
+        })?;
+        let ranked = leaderboard::ranked(
+            rows.into_iter()
+                .map(|mut r| {
+                    r.baseline = true;
+                    r
+                })
+                .collect(),
+        );
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| Error::Usage(format!("{}: {e}", dir.display())))?;
+        let cs = dir.join("leaderboard.csv");
+        let md = dir.join("leaderboard.md");
+        write_atomic(&cs, leaderboard::csv(&ranked).as_bytes())?;
+        write_atomic(&md, leaderboard::markdown(&suite, &ranked).as_bytes())?;
+        (ranked, vec![md, cs])
+    } else {
+        leaderboard::evaluate(&suite, &contenders, recompute, &dir, &|_, _| bar.inc(1))?
+    };
+    bar.finish_and_clear();
+    println!("| rank | controller | score | failures |\n|---:|---|---:|---:|");
+    for (rank, r) in &rows {
+        println!(
+            "| {rank} | {}{} | {:.4} | {} |",
+            r.label,
+            if r.baseline { " *" } else { "" },
+            r.score(),
+            r.failures()
+        );
+    }
+    println!(
+        "\n{} run(s) in {:.1} s; * a baseline; written: {}",
+        runs,
+        t0.elapsed().as_secs_f64(),
+        files
+            .iter()
+            .map(|f| f.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 fn run_arm(
