@@ -24,15 +24,21 @@ A short tour::
 ``x`` is the measured state [y1, ẏ1, θ1, θ̇1, y2, …] (rad, rad/s; tip angle y = θ + α),
 ``refs`` an (N, 5) array [xd, ẋd, ẍd, x⃛d, x⁗d] per stage. ``python/README.md`` has the
 whole contract.
+
+Benchmark tasks as Gymnasium environments: ``import flexarm.gym`` (docs/TASKS.md); a
+controller ranked on a published suite beside the baselines: ``flexarm.evaluate(TipPd(),
+suite="paper-v1")``.
 """
 
 from ._native import (
     Arm,
+    BuiltinLaw,
     FlexarmError,
     Plant,
     RunResult,
     Scenario,
     compare,
+    evaluate,
     linearize,
     rollout,
     run,
@@ -41,11 +47,13 @@ from ._native import (
 
 __all__ = [
     "Arm",
+    "BuiltinLaw",
     "FlexarmError",
     "Plant",
     "RunResult",
     "Scenario",
     "compare",
+    "evaluate",
     "linearize",
     "rollout",
     "run",

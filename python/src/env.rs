@@ -464,3 +464,82 @@ impl BuiltinLaw {
 pub fn task_ids() -> Vec<String> {
     flexarm::task::ids()
 }
+
+/// evaluate(controller, suite="paper-v1", out="results", label=None, recompute_baselines=False)
+/// → list of dicts, one per row, best first: ranks `controller` (a Python controller with
+/// step(t, x, refs), a built-in law's name or a [controller] table as a dict) on every task,
+/// plant and seed of a benchmark suite (a published suite's name or a suite file) beside the
+/// suite's baselines, as `flexarm evaluate` does, and writes
+/// out/leaderboard-<suite>/leaderboard.md and leaderboard.csv. Each row: rank, controller,
+/// baseline (bool), score (the mean episode return; higher is better), failures, and per
+/// (task, plant) "<task>/<plant>/<metric>" for reward, rms_e1_deg, max_e1_after_deg,
+/// alpha_residual_deg, tv_u_per_s, failures, escapes, violation_s. A Python controller runs
+/// as a digital law at the tasks' 1 ms period, one deep copy per run.
+#[pyfunction]
+#[pyo3(signature = (controller, suite="paper-v1", out=std::path::PathBuf::from("results"), label=None, recompute_baselines=false))]
+pub fn evaluate(
+    py: Python<'_>,
+    controller: &Bound<'_, PyAny>,
+    suite: &str,
+    out: std::path::PathBuf,
+    label: Option<String>,
+    recompute_baselines: bool,
+) -> PyResult<Vec<Py<PyDict>>> {
+    use flexarm::leaderboard::{self as lb, Contender, Law as LbLaw, Suite};
+    let suite = if suite.ends_with(".toml") {
+        Suite::from_file(std::path::Path::new(suite))
+    } else {
+        Suite::builtin(suite)
+    }
+    .map_err(err)?;
+    let raised = Arc::new(Mutex::new(None));
+    let (default_label, law) = match crate::law_of(Some(controller))? {
+        crate::Law::Own => return Err(bad("controller: None is not a law")),
+        crate::Law::Table(t) => {
+            let kind = t
+                .get("kind")
+                .and_then(|k| k.as_str())
+                .unwrap_or("controller")
+                .to_string();
+            (kind, LbLaw::Table(t))
+        }
+        crate::Law::Python(obj) => {
+            let name = crate::py_name(py, &obj);
+            let (n2, r2, obj) = (name.clone(), raised.clone(), Arc::new(obj));
+            let user = flexarm::scenario::UserLaw::digital(move |sc| {
+                crate::py_law_for_run(&obj, &n2, sc.n_stages(), &r2)
+            });
+            (name, LbLaw::User(user))
+        }
+    };
+    let contender = Contender {
+        label: label.unwrap_or(default_label),
+        law,
+    };
+    let dir = out.join(format!("leaderboard-{}", suite.spec.name));
+    let res =
+        py.detach(|| lb::evaluate(&suite, &[contender], recompute_baselines, &dir, &|_, _| {}));
+    crate::reraise(
+        py,
+        &raised,
+        "its runs stopped; the leaderboard counts them as failures",
+    )?;
+    let (rows, _) = res.map_err(err)?;
+    let text = lb::csv(&rows);
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    lines
+        .map(|l| {
+            let d = PyDict::new(py);
+            for (k, v) in head.iter().zip(l.split(',')) {
+                match *k {
+                    "controller" => d.set_item(k, v)?,
+                    "baseline" => d.set_item(k, v == "yes")?,
+                    "rank" => d.set_item(k, v.parse::<u64>().unwrap_or(0))?,
+                    _ => d.set_item(k, v.parse::<f64>().unwrap_or(f64::NAN))?,
+                }
+            }
+            Ok(d.unbind())
+        })
+        .collect()
+}

@@ -1067,5 +1067,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(rollout, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add_function(wrap_pyfunction!(env::task_ids, m)?)?;
+    m.add_function(wrap_pyfunction!(env::evaluate, m)?)?;
     Ok(())
 }

@@ -25,18 +25,19 @@ def _randomize(options):
     return options.get("randomize")
 
 
-def _actions(action, m, n):
-    """`action` as an (m, n) float64 array, or a FlexarmError that says what to give."""
-    want = f"({n},)" if m == 1 else f"({m}, {n})"
+def _actions(action, m, n, batched=False):
+    """`action` as an (m, n) float64 array, or a FlexarmError that says what to give: one
+    value per stage ((n,), or a scalar for one stage), or with `batched` an (m, n) array."""
+    want = f"({m}, {n})" if batched else f"({n},)"
     try:
         a = np.asarray(action, dtype=np.float64)
     except (TypeError, ValueError) as e:
         raise FlexarmError(f"action: {e}; give {want} numbers in [−1, 1]") from None
-    ok = a.size == m * n and (a.ndim <= 1 if m == 1 else a.shape == (m, n))
+    ok = a.shape == (m, n) if batched else (a.size == n and a.ndim <= 1)
     if not ok:
         raise FlexarmError(
             f"action: shape {a.shape}, expected {want}: one value per stage in [−1, 1]"
-            + ("" if m == 1 else ", one row per environment")
+            + (", one row per environment" if batched else "")
         )
     return a.reshape(m, n)
 
