@@ -202,7 +202,8 @@ impl Episodes {
         rows(py, obs, w)
     }
 
-    /// step(actions (M, N), autoreset) → (obs, reward, terminated, truncated, was_reset).
+    /// step(actions (M, N), autoreset) → (obs, reward, terminated, truncated, was_reset,
+    /// info) (info as [`Episodes::info`] gives it after the step).
     /// With autoreset (Gymnasium's next-step mode) an environment whose episode ended at the
     /// previous step is reset instead (reward 0, both flags False, was_reset True).
     #[allow(clippy::type_complexity)]
@@ -217,6 +218,7 @@ impl Episodes {
         Bound<'py, PyArray1<bool>>,
         Bound<'py, PyArray1<bool>>,
         Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyDict>,
     )> {
         let n = self.task.n_stages();
         let mut guard = lock(&self.envs);
@@ -287,6 +289,7 @@ impl Episodes {
             PyArray1::from_vec(py, b.terminated),
             PyArray1::from_vec(py, b.truncated),
             PyArray1::from_vec(py, b.reset),
+            info_dict(py, &self.task, envs)?,
         ))
     }
 
@@ -297,69 +300,73 @@ impl Episodes {
     /// (M,: 1 where a value is > 0), stop_reason (list of str or None), drawn (dict: each
     /// randomized field → its value per environment, (M,)).
     fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let envs = lock(&self.envs);
-        let n = self.task.n_stages();
-        let m = envs.len();
-        let lim = self.task.limits();
-        let amax = self.task.entry.alpha_limit_deg.to_radians();
-        let (mut t, mut e1, mut al, mut u, mut st, mut cv) = (
-            Vec::with_capacity(m),
-            Vec::with_capacity(m * n),
-            Vec::with_capacity(m * n),
-            Vec::with_capacity(m * n),
-            Vec::with_capacity(m * 4 * n),
-            Vec::with_capacity(m * 2 * n),
-        );
-        let mut refs = Vec::with_capacity(m * n * 5);
-        let d = PyDict::new(py);
-        let stop = pyo3::types::PyList::empty(py);
-        let mut viol = Vec::with_capacity(m);
-        let fields: Vec<String> = envs
-            .first()
-            .map(|e| e.drawn().map(|(f, _)| f.to_string()).collect())
-            .unwrap_or_default();
-        let mut drawn = vec![Vec::with_capacity(m); fields.len()];
-        for e in envs.iter() {
-            let s = e.stepper();
-            let x = s.state();
-            t.push(s.time());
-            for (j, r) in s.references().iter().enumerate() {
-                e1.push(x[4 * j] - r.xd);
-                al.push(x[4 * j] - x[4 * j + 2]);
-                refs.extend_from_slice(&ref_row(r));
-            }
-            u.extend_from_slice(s.applied());
-            st.extend_from_slice(x);
-            for j in 0..n {
-                cv.push(s.applied()[j].abs() / lim[j] - 1.0);
-            }
-            for j in 0..n {
-                cv.push((x[4 * j] - x[4 * j + 2]).abs() - amax);
-            }
-            viol.push(cv[cv.len() - 2 * n..].iter().any(|&c| c > 0.0) as i64);
-            stop.append(e.stop_reason())?;
-            for (col, (_, v)) in drawn.iter_mut().zip(e.drawn()) {
-                col.push(v);
-            }
-        }
-        d.set_item("t", PyArray1::from_vec(py, t))?;
-        d.set_item("e1", rows(py, e1, n)?)?;
-        d.set_item("alpha", rows(py, al, n)?)?;
-        d.set_item("u", rows(py, u, n)?)?;
-        d.set_item("state", rows(py, st, 4 * n)?)?;
-        d.set_item("constraint_values", rows(py, cv, 2 * n)?)?;
-        let r3 = numpy::ndarray::Array3::from_shape_vec((m, n, 5), refs)
-            .map_err(|e| bad(e.to_string()))?;
-        d.set_item("reference", PyArray3::from_owned_array(py, r3))?;
-        d.set_item("constraint_violation", PyArray1::from_vec(py, viol))?;
-        d.set_item("stop_reason", stop)?;
-        let dd = PyDict::new(py);
-        for (f, col) in fields.iter().zip(drawn) {
-            dd.set_item(f, PyArray1::from_vec(py, col))?;
-        }
-        d.set_item("drawn", dd)?;
-        Ok(d)
+        info_dict(py, &self.task, &lock(&self.envs))
     }
+}
+
+/// The info dict of `envs` ([`Episodes::info`]).
+fn info_dict<'py>(py: Python<'py>, task: &Task, envs: &[Episode]) -> PyResult<Bound<'py, PyDict>> {
+    let n = task.n_stages();
+    let m = envs.len();
+    let lim = task.limits();
+    let amax = task.entry.alpha_limit_deg.to_radians();
+    let (mut t, mut e1, mut al, mut u, mut st, mut cv) = (
+        Vec::with_capacity(m),
+        Vec::with_capacity(m * n),
+        Vec::with_capacity(m * n),
+        Vec::with_capacity(m * n),
+        Vec::with_capacity(m * 4 * n),
+        Vec::with_capacity(m * 2 * n),
+    );
+    let mut refs = Vec::with_capacity(m * n * 5);
+    let d = PyDict::new(py);
+    let stop = pyo3::types::PyList::empty(py);
+    let mut viol = Vec::with_capacity(m);
+    let fields: Vec<String> = envs
+        .first()
+        .map(|e| e.drawn().map(|(f, _)| f.to_string()).collect())
+        .unwrap_or_default();
+    let mut drawn = vec![Vec::with_capacity(m); fields.len()];
+    for e in envs.iter() {
+        let s = e.stepper();
+        let x = s.state();
+        t.push(s.time());
+        for (j, r) in s.references().iter().enumerate() {
+            e1.push(x[4 * j] - r.xd);
+            al.push(x[4 * j] - x[4 * j + 2]);
+            refs.extend_from_slice(&ref_row(r));
+        }
+        u.extend_from_slice(s.applied());
+        st.extend_from_slice(x);
+        for j in 0..n {
+            cv.push(s.applied()[j].abs() / lim[j] - 1.0);
+        }
+        for j in 0..n {
+            cv.push((x[4 * j] - x[4 * j + 2]).abs() - amax);
+        }
+        viol.push(cv[cv.len() - 2 * n..].iter().any(|&c| c > 0.0) as i64);
+        stop.append(e.stop_reason())?;
+        for (col, (_, v)) in drawn.iter_mut().zip(e.drawn()) {
+            col.push(v);
+        }
+    }
+    d.set_item("t", PyArray1::from_vec(py, t))?;
+    d.set_item("e1", rows(py, e1, n)?)?;
+    d.set_item("alpha", rows(py, al, n)?)?;
+    d.set_item("u", rows(py, u, n)?)?;
+    d.set_item("state", rows(py, st, 4 * n)?)?;
+    d.set_item("constraint_values", rows(py, cv, 2 * n)?)?;
+    let r3 =
+        numpy::ndarray::Array3::from_shape_vec((m, n, 5), refs).map_err(|e| bad(e.to_string()))?;
+    d.set_item("reference", PyArray3::from_owned_array(py, r3))?;
+    d.set_item("constraint_violation", PyArray1::from_vec(py, viol))?;
+    d.set_item("stop_reason", stop)?;
+    let dd = PyDict::new(py);
+    for (f, col) in fields.iter().zip(drawn) {
+        dd.set_item(f, PyArray1::from_vec(py, col))?;
+    }
+    d.set_item("drawn", dd)?;
+    Ok(d)
 }
 
 fn ref_row(r: &RefSample) -> [f64; 5] {

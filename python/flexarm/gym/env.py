@@ -28,6 +28,8 @@ def _randomize(options):
 def _actions(action, m, n, batched=False):
     """`action` as an (m, n) float64 array, or a FlexarmError that says what to give: one
     value per stage ((n,), or a scalar for one stage), or with `batched` an (m, n) array."""
+    if type(action) is np.ndarray and action.dtype == np.float64 and action.shape == ((m, n) if batched else (n,)):
+        return action.reshape(m, n)
     want = f"({m}, {n})" if batched else f"({n},)"
     try:
         a = np.asarray(action, dtype=np.float64)
@@ -156,11 +158,11 @@ class FlexarmEnv(gym.Env):
     def step(self, action):
         if not self._started:
             raise FlexarmError("step() before reset(): call reset() first")
-        obs, r, te, tr, _ = self._core.step(_actions(action, 1, self.n_stages), False)
-        return obs[0], float(r[0]), bool(te[0]), bool(tr[0]), self._info()
+        obs, r, te, tr, _, info = self._core.step(_actions(action, 1, self.n_stages), False)
+        return obs[0], float(r[0]), bool(te[0]), bool(tr[0]), self._info(info)
 
-    def _info(self):
-        d = self._core.info()
+    def _info(self, d=None):
+        d = self._core.info() if d is None else d
         info = {k: v[0] for k, v in d.items() if k != "drawn"}
         info["t"] = float(info["t"])
         info["constraint_violation"] = int(info["constraint_violation"])

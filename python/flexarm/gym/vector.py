@@ -74,8 +74,8 @@ class FlexarmVectorEnv(VectorEnv):
     def step(self, actions):
         if not self._started:
             raise FlexarmError("step() before reset(): call reset() first")
-        obs, r, te, tr, _ = self._core.step(_actions(actions, self.num_envs, self.n_stages, batched=True), True)
-        return obs, r, te, tr, self._core.info()
+        obs, r, te, tr, _, info = self._core.step(_actions(actions, self.num_envs, self.n_stages, batched=True), True)
+        return obs, r, te, tr, info
 
     def _info(self):
         return self._core.info()
