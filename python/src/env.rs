@@ -18,7 +18,8 @@ use flexarm::task::{Episode, Task, TaskOptions};
 use crate::{bad, err, plant_kind, to_toml, Scenario};
 
 /// Episodes(task_id, num_envs=1, plant=None, control_period_s=None, duration_s=None,
-/// randomize=None): `num_envs` environments of one task (`flexarm.gym` wraps them).
+/// randomize=None, set=None): `num_envs` environments of one task (`flexarm.gym` wraps them);
+/// `set` maps scenario fields to values applied to the task before any draw.
 #[pyclass(module = "flexarm._native", name = "Episodes")]
 pub struct Episodes {
     envs: Mutex<Vec<Episode>>,
@@ -90,7 +91,8 @@ struct Batch {
 #[pymethods]
 impl Episodes {
     #[new]
-    #[pyo3(signature = (task_id, num_envs=1, plant=None, control_period_s=None, duration_s=None, randomize=None))]
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (task_id, num_envs=1, plant=None, control_period_s=None, duration_s=None, randomize=None, set=None))]
     fn new(
         py: Python<'_>,
         task_id: &str,
@@ -99,6 +101,7 @@ impl Episodes {
         control_period_s: Option<f64>,
         duration_s: Option<f64>,
         randomize: Option<&Bound<'_, PyDict>>,
+        set: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         if num_envs == 0 {
             return Err(bad("num_envs: give at least 1"));
@@ -109,7 +112,22 @@ impl Episodes {
             duration: duration_s,
         };
         let draws = draws_of(randomize)?;
-        let task = Arc::new(py.detach(|| Task::new(task_id, &opts)).map_err(err)?);
+        let mut task = py.detach(|| Task::new(task_id, &opts)).map_err(err)?;
+        if let Some(set) = set {
+            for (k, v) in set.iter() {
+                let field: String = k
+                    .extract()
+                    .map_err(|_| bad("set: keys are scenario fields (str)"))?;
+                let value = to_toml(&v, &format!("set['{field}']"))?;
+                task.scenario = task.scenario.set(&field, value).map_err(|e| match e {
+                    flexarm::Error::Scenario { message, .. } => {
+                        bad(format!("set['{field}']: {message}"))
+                    }
+                    other => err(other),
+                })?;
+            }
+        }
+        let task = Arc::new(task);
         let envs = py
             .detach(|| {
                 (0..num_envs)

@@ -143,7 +143,24 @@ def test_bad_actions_and_options_raise():
         env.reset(seed=0, options={"randomize": {"plant.stiffness_scale": {"dist": "uniform", "low": 1.2, "high": 0.8}}})
     with pytest.raises(flexarm.FlexarmError, match="options"):
         env.reset(seed=0, options={"randomise": {}})
+    with pytest.raises(flexarm.FlexarmError, match="set"):
+        env.reset(seed=0, options={"set": {"plant.stiffness_scale": -1.0}})
     venv = fg.make_vec("flexarm/2DSFLSine-v0", 2, duration_s=SHORT)
     venv.reset(seed=0)
     with pytest.raises(flexarm.FlexarmError, match=r"\(2, 2\)"):
         venv.step(np.zeros((3, 2)))
+
+
+def test_set_then_randomize_draws_a_payload():
+    """A payload the task lacks is fixed by options["set"], then its mass drawn: the draw lands
+    in its range and changes the rapier plant's response (a heavier link lags more)."""
+    env = gym.make("flexarm/SRV02Sine-v0", plant="rapier", duration_s=0.5)
+    opts = {
+        "set": {"plant.payload": {"mass_kg": 0.01, "position_m": [0.298, 0.0, 0.0]}},
+        "randomize": {"plant.payload.mass_kg": {"dist": "uniform", "low": 0.02, "high": 0.05}},
+    }
+    a = np.full((500, 1), 0.5)
+    with_payload, _ = rollout(env, 4, a, opts)
+    assert 0.02 <= env.unwrapped._info()["drawn"]["plant.payload.mass_kg"] < 0.05
+    bare, _ = rollout(env, 4, a, {})
+    assert not np.array_equal(with_payload, bare)

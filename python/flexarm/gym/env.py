@@ -14,15 +14,16 @@ from .._native import FlexarmError
 OBS_BOUND = 1e6
 
 
-def _randomize(options):
+def _options(options):
+    """(set, randomize) of `reset`'s options, each a dict or None."""
     if options is None:
-        return None
+        return None, None
     if not isinstance(options, dict):
         raise FlexarmError(f"options: give a dict (got a {type(options).__name__})")
-    unknown = set(options) - {"randomize"}
+    unknown = set(options) - {"randomize", "set"}
     if unknown:
-        raise FlexarmError(f"options: unknown key(s) {sorted(unknown)}; the one key is 'randomize'")
-    return options.get("randomize")
+        raise FlexarmError(f"options: unknown key(s) {sorted(unknown)}; the keys are 'set' and 'randomize'")
+    return options.get("set"), options.get("randomize")
 
 
 def _actions(action, m, n, batched=False):
@@ -106,9 +107,11 @@ class FlexarmEnv(gym.Env):
     ``reset(seed=s, options={"randomize": {field: draw, …}})`` draws scenario fields with the
     sweep files' distributions, e.g. ``{"plant.stiffness_scale": {"dist": "uniform", "low": 0.8,
     "high": 1.2}, "plant.disturbance.amplitude": {"dist": "normal", "mean": 0.35, "std": 0.1,
-    "min": 0.0}, "plant.friction.coulomb_nm": {...}, "plant.payload.mass_kg": {...}}``. The
-    seed drives the draws and the sensors' noise; a reset without a seed runs the next episode
-    of the same series. A randomization stays in force until a reset gives another.
+    "min": 0.0}, "plant.friction.coulomb_nm": {...}}``. ``options["set"]`` fixes fields before
+    the draws (``{"plant.payload": {"mass_kg": 0.01, "position_m": [0.298, 0, 0]}}``, so that
+    ``"plant.payload.mass_kg"`` can then be drawn). The seed drives the draws and the sensors'
+    noise; a reset without a seed runs the next episode of the same series. Options stay in
+    force until a reset gives others.
     """
 
     metadata = {"render_modes": []}
@@ -122,7 +125,7 @@ class FlexarmEnv(gym.Env):
         self._args = dict(
             task_id=task_id, plant=plant, control_period_s=control_period_s, duration_s=duration_s
         )
-        self._randomize = None
+        self._options = (None, None)
         self._core = _native.Episodes(**self._args)
         self.task_id = task_id
         n = self._core.n_stages
@@ -140,14 +143,15 @@ class FlexarmEnv(gym.Env):
         """The task's scenario (``flexarm.Scenario``; its controller is the LQR baseline)."""
         return self._core.scenario
 
-    def _rebuild(self, randomize):
-        if randomize != self._randomize:
-            self._core = _native.Episodes(**self._args, randomize=randomize)
-            self._randomize = randomize
+    def _rebuild(self, options):
+        if options is not None and _options(options) != self._options:
+            fixed, randomize = _options(options)
+            self._core = _native.Episodes(**self._args, randomize=randomize, set=fixed)
+            self._options = (fixed, randomize)
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        self._rebuild(_randomize(options) if options is not None else self._randomize)
+        self._rebuild(options)
         s = _seed_of(seed)
         if s is None and not self._started:
             s = int(self.np_random.integers(0, 2**63))

@@ -10,7 +10,7 @@ from gymnasium.vector.vector_env import AutoresetMode
 
 from .. import _native
 from .._native import FlexarmError
-from .env import FlexarmEnv, _actions, _randomize, _seed_of
+from .env import FlexarmEnv, _actions, _options, _seed_of
 
 
 class FlexarmVectorEnv(VectorEnv):
@@ -34,7 +34,7 @@ class FlexarmVectorEnv(VectorEnv):
             raise FlexarmError(f"num_envs = {num_envs!r}: give an integer ≥ 1")
         one = FlexarmEnv(task_id, plant=plant, control_period_s=control_period_s, duration_s=duration_s)
         self._args = dict(one._args, num_envs=int(num_envs))
-        self._randomize = None
+        self._options = (None, None)
         self._core = _native.Episodes(**self._args)
         self.num_envs = int(num_envs)
         self.n_stages = one.n_stages
@@ -50,11 +50,10 @@ class FlexarmVectorEnv(VectorEnv):
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        if options is not None:
-            r = _randomize(options)
-            if r != self._randomize:
-                self._core = _native.Episodes(**self._args, randomize=r)
-                self._randomize = r
+        if options is not None and _options(options) != self._options:
+            fixed, randomize = _options(options)
+            self._core = _native.Episodes(**self._args, randomize=randomize, set=fixed)
+            self._options = (fixed, randomize)
         if seed is None:
             seeds = [None] * self.num_envs
             if not self._started:
