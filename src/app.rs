@@ -20,6 +20,32 @@ pub struct BatchOptions {
     pub progress: bool,
     /// Override every scenario's `output.plots`: `Some(false)` writes no plots.
     pub plots: Option<bool>,
+    /// Which runs also write `arm.gif` ([`crate::report::animate`]).
+    pub animate: Animate,
+}
+
+/// Which runs of a batch write the animation `arm.gif`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Animate {
+    /// None.
+    #[default]
+    No,
+    /// Every run.
+    All,
+    /// The runs on their file's own plant (`<out>/<name>/`, not `<out>/<name>-<plant>/`):
+    /// the default command's choice, one animation per scenario.
+    FilePlant,
+}
+
+impl Animate {
+    /// Whether the run of `sc` writes `arm.gif`.
+    pub fn applies(self, sc: &Scenario) -> bool {
+        match self {
+            Animate::No => false,
+            Animate::All => true,
+            Animate::FilePlant => sc.output_suffix().is_none(),
+        }
+    }
 }
 
 /// The result of one run in a batch.
@@ -54,7 +80,7 @@ pub fn run_batch(
             let plant = sc.plant_name();
             let dir = report::run_dir(out, sc);
             let plots = opts.plots.unwrap_or(sc.spec.output.plots);
-            report::write_run(&dir, sc, plant, &output, plots)?;
+            report::write_run_animated(&dir, sc, plant, &output, plots, opts.animate.applies(sc))?;
             Ok(item(sc, plant, output))
         })
         .collect()

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use flexarm::app::{run_batch, BatchOptions};
+use flexarm::app::{run_batch, Animate, BatchOptions};
 use flexarm::scenario::{collect_files, Scenario};
 
 fn root() -> PathBuf {
@@ -137,8 +137,8 @@ fn walk(dir: &Path) -> Vec<PathBuf> {
     out
 }
 
-/// The same scenarios give byte-identical outputs (CSV, JSON, TOML and PNG), whether run in
-/// parallel or one at a time.
+/// The same scenarios give byte-identical outputs (CSV, JSON, TOML, PNG and GIF), whether run
+/// in parallel or one at a time.
 #[test]
 fn runs_are_deterministic_in_parallel() {
     let scen: Vec<Scenario> = Scenario::embedded()
@@ -148,6 +148,7 @@ fn runs_are_deterministic_in_parallel() {
     let opts = BatchOptions {
         progress: false,
         plots: Some(true),
+        animate: Animate::All,
     };
     let (a, b) = (tmp("det-a"), tmp("det-b"));
     run_batch(&scen, &a, &opts).unwrap();
@@ -159,6 +160,7 @@ fn runs_are_deterministic_in_parallel() {
     let (fa, fb) = (files_of(&a), files_of(&b));
     assert_eq!(fa.len(), fb.len());
     assert!(fa.iter().any(|(n, _)| n.ends_with("tracking.png")));
+    assert!(fa.iter().any(|(n, _)| n.ends_with("arm.gif")));
     for ((na, ba), (nb, bb)) in fa.iter().zip(&fb) {
         assert_eq!(na, nb);
         assert!(ba == bb, "{na} differs between a parallel and a serial run");
@@ -180,6 +182,7 @@ fn run_writes_documented_outputs() {
         &BatchOptions {
             progress: false,
             plots: Some(true),
+            animate: Animate::No,
         },
     )
     .unwrap();

@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
-use flexarm::app::{on_plants, run_batch, BatchOptions};
+use flexarm::app::{on_plants, run_batch, Animate, BatchOptions};
 use flexarm::compare::{self, CompareOptions, CompareSet};
 use flexarm::report::{summary_table, write_atomic};
 use flexarm::scenario::{collect_files, ArmCache, PlantKind, ResolveOptions, Scenario};
@@ -25,10 +25,11 @@ With no subcommand, runs the paper's two experiments (scenario I: smoothed sine;
 prefiltered square; both with TL = 0.35 sin(0.63 t) and the paper's gains) from the scenarios \
 embedded in the binary on both plants (the analytic 4-state model, continuous coupling as in the \
 paper; the rapier multibody, sampled at the same 10 µs period), writes every result under \
-results/, and prints a summary table with one row per (scenario, plant).\n\n\
+results/, and prints a summary table with one row per (scenario, plant). The two runs on the \
+analytic plant (the files' own) also write arm.gif, the arm moving (see `flexarm animate --help`).\n\n\
 Outputs per run, under <out>/<scenario name>/ (or <out>/<scenario name>-<plant>/ for a plant other \
 than the file's own): scenario.toml (resolved, every default filled in), trajectory.csv (SI units: \
-s, rad, rad/s, V), metrics.json (angles in degrees), and PNG plots; a run with the stiff integrator \
+s, rad, rad/s, V), metrics.json (angles in degrees), PNG plots, and with --animate arm.gif; a run with the stiff integrator \
 (timing.integrator = \"stiff\") also writes steps.csv, its accepted steps (docs/OUTPUTS.md).\n\n\
 Exit codes: 0 success; 1 a run failed (non-finite state, barrier stop, I/O); 2 bad input (scenario, URDF, usage)."
 )]
@@ -74,12 +75,16 @@ enum Command {
         long_about = "Run scenario files (TOML). A folder runs every *.toml in it, sorted by name. \
 All files are parsed and checked before any run starts: a bad file stops with exit code 2 and an \
 error naming the file, the field and what is allowed. Runs go in parallel; each writes \
-<out>/<name>/{scenario.toml, trajectory.csv, metrics.json, *.png}. See scenarios/README.md for every field."
+<out>/<name>/{scenario.toml, trajectory.csv, metrics.json, *.png} (and arm.gif with --animate). See scenarios/README.md for every field."
     )]
     Run {
         /// Scenario files or folders.
         #[arg(required = true)]
         scenarios: Vec<PathBuf>,
+        /// Also write arm.gif in each run's folder: the arm moving, drawn from its URDF
+        /// (`flexarm animate --help` says what a frame shows; about 2 s for a 20 s run).
+        #[arg(long)]
+        animate: bool,
         /// Run on this plant instead of the one each file names (`both`: on the analytic and
         /// the rapier plant). A run on the file's own plant writes <out>/<name>/, one on
         /// another plant <out>/<name>-<plant>/. Continuous coupling exists only for the
@@ -163,6 +168,35 @@ Exit codes: 0 the comparison ran (a controller that diverges is a result, report
         /// Simulated time of every run, s (overrides the scenarios' timing.duration_s; the period is kept).
         #[arg(long)]
         duration: Option<f64>,
+        /// Also write arm.gif (the arm moving, `flexarm animate --help`) in every run's folder
+        /// under <out>/compare/runs/ (about 2 s per 20 s run).
+        #[arg(long)]
+        animate: bool,
+    },
+    /// Draw a finished run's arm moving into <RUN_FOLDER>/arm.gif.
+    #[command(
+        long_about = "Draw a finished run's arm moving: reads <RUN_FOLDER>/scenario.toml (the resolved scenario: URDF, stages, payload, tilt, end stops) and <RUN_FOLDER>/trajectory.csv, and writes <RUN_FOLDER>/arm.gif (the same file `flexarm run --animate` writes).
+
+A frame shows the arm in the plane it turns in (from above for a horizontal arm such as the SRV02, from the side for a chain whose plane holds gravity): each hub and link as its URDF collision shapes, each link also as a blue segment to the next joint or the tip, with a thin line where it would be without deflection; the tip (orange dot); for a run with a reference the tip's reference position (grey: every link at its reference angle, no deflection); end stops and the payload where the scenario has them; the clock; and under the arm the tracking error e1 = y - xd (deg) growing as the run goes.
+
+A deflection whose peak is below 5 degrees is drawn magnified so that it reads (the factor k, the largest of 1, 2, 5, 10, 20, 50, ... with k times the peak at most 20 degrees, is printed on the frame: \"α × 50\"); --magnify sets it.
+
+Timing: 25 frames per second, each showing the recorded sample nearest its time; at most 30 s of animation: a longer run plays faster, and the frame says by how much (\"plays 3.3× real time\"). The paper's 20 s runs give 501 frames of 560 × 440 pixels.
+
+Exit codes: 0 written; 1 I/O failure; 2 bad input (not a run folder, a bad scenario.toml or trajectory.csv)."
+    )]
+    Animate {
+        /// Run folders (each holding scenario.toml and trajectory.csv).
+        #[arg(required = true, value_name = "RUN_FOLDER")]
+        folders: Vec<PathBuf>,
+        /// Draw the deflections α magnified by this factor (> 0; default: chosen from the
+        /// run's peak, 1 from 5° on).
+        #[arg(long)]
+        magnify: Option<f64>,
+        /// Instead of the GIF, write the one frame nearest this time (s) as
+        /// <RUN_FOLDER>/arm_<SECONDS>s.png (full colour; for a paper or a README).
+        #[arg(long, value_name = "SECONDS")]
+        frame: Option<f64>,
     },
     /// Write the URDF of an N-stage flexible-joint arm from a preset or an arm spec (TOML).
     #[command(
@@ -306,11 +340,11 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
     })?);
     if matches!(
         cli.command,
-        Some(Command::Arm { .. } | Command::Validate { .. })
+        Some(Command::Arm { .. } | Command::Validate { .. } | Command::Animate { .. })
     ) && (cli.common.strict || cli.common.max_steps.is_some())
     {
         return Err(Error::Usage(
-            "--strict and --max-steps apply to run, compare and sweep; `arm` writes files and `validate` runs its fixed cases as they are defined".into(),
+            "--strict and --max-steps apply to run, compare and sweep; `arm` writes files, `validate` runs its fixed cases as they are defined and `animate` draws finished runs".into(),
         ));
     }
     if let Some(j) = cli.common.jobs {
@@ -347,6 +381,7 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
         set,
         plant,
         duration,
+        animate,
     }) = &cli.command
     {
         return run_compare(
@@ -354,19 +389,35 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
             set.as_deref(),
             *plant,
             *duration,
+            *animate,
             &arms,
             &cli.common,
         );
     }
+    if let Some(Command::Animate {
+        folders,
+        magnify,
+        frame,
+    }) = &cli.command
+    {
+        return run_animate(folders, *magnify, *frame);
+    }
     if let Some(Command::Sweep(args)) = &cli.command {
         return run_sweep(args, &arms, &cli.common);
     }
-    let scenarios = match &cli.command {
-        None => on_plants(
-            Scenario::embedded_in(&arms)?,
-            Some(PlantChoice::Both.kinds()),
-        )?,
-        Some(Command::Run { scenarios, plant }) => {
+    let (scenarios, animate) = match &cli.command {
+        None => (
+            on_plants(
+                Scenario::embedded_in(&arms)?,
+                Some(PlantChoice::Both.kinds()),
+            )?,
+            Animate::FilePlant,
+        ),
+        Some(Command::Run {
+            scenarios,
+            plant,
+            animate,
+        }) => {
             let files = collect_files(scenarios)?;
             if files.is_empty() {
                 return Err(Error::Usage(
@@ -377,7 +428,10 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
                 .iter()
                 .map(|f| Scenario::from_file_in(f, &arms))
                 .collect::<Result<Vec<_>>>()?;
-            on_plants(parsed, plant.map(PlantChoice::kinds))?
+            (
+                on_plants(parsed, plant.map(PlantChoice::kinds))?,
+                if *animate { Animate::All } else { Animate::No },
+            )
         }
         Some(Command::Validate {
             steps,
@@ -403,11 +457,16 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
             };
             return run_validate(&opts, &cli.common);
         }
-        Some(Command::Compare { .. } | Command::Arm { .. } | Command::Sweep(_)) => {
+        Some(
+            Command::Compare { .. }
+            | Command::Arm { .. }
+            | Command::Sweep(_)
+            | Command::Animate { .. },
+        ) => {
             unreachable!("dispatched above")
         }
     };
-    run_and_report(&scenarios, &cli.common)
+    run_and_report(&scenarios, animate, &cli.common)
 }
 
 fn run_arm(
@@ -453,6 +512,41 @@ fn run_arm(
     Ok(ExitCode::SUCCESS)
 }
 
+fn run_animate(folders: &[PathBuf], magnify: Option<f64>, frame: Option<f64>) -> Result<ExitCode> {
+    if let Some(k) = magnify.filter(|k| !(k.is_finite() && *k > 0.0)) {
+        return Err(Error::Usage(format!(
+            "--magnify {k}: give a factor > 0 (1 draws the deflections as they are)"
+        )));
+    }
+    if let Some(t) = frame.filter(|t| !t.is_finite()) {
+        return Err(Error::Usage(format!(
+            "--frame {t}: give a time in seconds within the run"
+        )));
+    }
+    use flexarm::report::animate::{animate_folder, frame_of_folder, AnimateOptions};
+    let opts = AnimateOptions { magnify };
+    for dir in folders {
+        let start = std::time::Instant::now();
+        let a = match frame {
+            Some(t) => frame_of_folder(dir, t, &opts)?,
+            None => animate_folder(dir, &opts)?,
+        };
+        println!(
+            "written: {} ({} frame(s) of {}, α × {}, {:.1} s)",
+            a.path.display(),
+            if frame.is_some() {
+                1
+            } else {
+                a.plan.times.len()
+            },
+            a.plan.times.len(),
+            a.magnify,
+            start.elapsed().as_secs_f64()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn run_validate(opts: &ValidateOptions, common: &Common) -> Result<ExitCode> {
     let v = validate::run(opts)?;
     let command = std::env::args()
@@ -477,6 +571,7 @@ fn run_compare(
     set: Option<&std::path::Path>,
     plant: PlantChoice,
     duration: Option<f64>,
+    animate: bool,
     arms: &Arc<ArmCache>,
     common: &Common,
 ) -> Result<ExitCode> {
@@ -512,6 +607,14 @@ fn run_compare(
     };
     let start = std::time::Instant::now();
     let (results, files) = compare::compare(&set, &common.out, &opts)?;
+    if animate {
+        let gifs = compare::animate_runs(&common.out.join("compare"), &set, &results)?;
+        eprintln!(
+            "animations: {} arm.gif under {}",
+            gifs.len(),
+            common.out.join("compare").join("runs").display()
+        );
+    }
     let stopped: Vec<String> = results
         .iter()
         .filter_map(|r| {
@@ -593,10 +696,11 @@ fn run_sweep(args: &SweepArgs, arms: &Arc<ArmCache>, common: &Common) -> Result<
     Ok(ExitCode::SUCCESS)
 }
 
-fn run_and_report(scenarios: &[Scenario], common: &Common) -> Result<ExitCode> {
+fn run_and_report(scenarios: &[Scenario], animate: Animate, common: &Common) -> Result<ExitCode> {
     let opts = BatchOptions {
         progress: !common.quiet,
         plots: common.no_plots.then_some(false),
+        animate,
     };
     let items = run_batch(scenarios, &common.out, &opts)?;
     let rows: Vec<_> = items.iter().map(|i| i.row.clone()).collect();

@@ -31,6 +31,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::Result;
 
+pub use report::animate_runs;
 pub use run::{
     plan, residual_vibration, residual_vibration_deg, run_all, CompareOptions, PlannedRun,
     RunResult,

@@ -1,8 +1,10 @@
 //! Everything a run leaves behind: the resolved scenario, the trajectory (CSV), the metrics
-//! (JSON), the plots (PNG), and the summary table printed on the terminal. Every file is
+//! (JSON), the plots (PNG), the animation (GIF, on request), and the summary table printed on
+//! the terminal. Every file is
 //! written atomically (a temporary file in the same folder, then a rename), so an interrupted
 //! run never leaves a half-written result.
 
+pub mod animate;
 pub mod plot;
 
 use std::fmt::Write as _;
@@ -233,6 +235,18 @@ pub fn write_run(
     out: &RunOutput,
     plots: bool,
 ) -> Result<Vec<PathBuf>> {
+    write_run_animated(dir, scenario, plant, out, plots, false)
+}
+
+/// [`write_run`], and with `animate` also the animation `arm.gif` ([`animate::write_gif`]).
+pub fn write_run_animated(
+    dir: &Path,
+    scenario: &Scenario,
+    plant: &str,
+    out: &RunOutput,
+    plots: bool,
+    animate: bool,
+) -> Result<Vec<PathBuf>> {
     let names = in_temp_dir(dir, |tmp| {
         let mut names = Vec::new();
         let mut put = |file: &str, text: String| -> Result<()> {
@@ -267,6 +281,16 @@ pub fn write_run(
                         .into_owned(),
                 );
             }
+        }
+        if animate && !out.trajectory.is_empty() {
+            let cols = trajectory_columns(&out.trajectory, out.bands.is_some());
+            animate::write_gif(
+                &tmp.join(animate::GIF_NAME),
+                scenario,
+                &cols,
+                &animate::AnimateOptions::default(),
+            )?;
+            names.push(animate::GIF_NAME.to_string());
         }
         Ok(names)
     })?;

@@ -10,7 +10,8 @@
 //! - `<scenario>-<plant>.png`: e1, α and Vm of all controllers, each over the whole run and
 //!   zoomed after the transient;
 //! - `runs/<scenario>-<plant>/<controller>/{scenario.toml, metrics.json}`: each run's resolved
-//!   scenario (rerun it with `flexarm run`) and its metrics.
+//!   scenario (rerun it with `flexarm run`) and its metrics; with `flexarm compare --animate`
+//!   also `arm.gif` ([`animate_runs`]).
 //!
 //! # The claim check (stated rules)
 //! The paper claims the barrier ISMC "tracks better and vibrates less" than the baselines and
@@ -127,6 +128,30 @@ fn metric_keys(results: &[RunResult]) -> Vec<String> {
         .unwrap_or_default()
 }
 
+/// The folder of run `r` under `dir` (`<out>/compare`):
+/// `runs/<scenario>-<plant>/<controller>/`.
+pub fn run_folder(dir: &Path, set: &CompareSet, r: &RunResult) -> PathBuf {
+    dir.join("runs")
+        .join(format!("{}-{}", r.planned.scenario, r.planned.plant))
+        .join(label(set, r))
+}
+
+/// Writes each run's animation `arm.gif` ([`crate::report::animate`]) into its folder under
+/// `dir` (`<out>/compare`), in parallel; returns the files.
+pub fn animate_runs(dir: &Path, set: &CompareSet, results: &[RunResult]) -> Result<Vec<PathBuf>> {
+    use rayon::prelude::*;
+    results
+        .par_iter()
+        .map(|r| {
+            let cols =
+                crate::report::trajectory_columns(&r.output.trajectory, r.output.bands.is_some());
+            let p = run_folder(dir, set, r).join(crate::report::animate::GIF_NAME);
+            crate::report::animate::write_gif(&p, &r.planned.run, &cols, &Default::default())
+                .map(|a| a.path)
+        })
+        .collect()
+}
+
 /// Writes every file of the module doc into `dir` (`<out>/compare`); returns them.
 pub fn write(
     dir: &Path,
@@ -140,10 +165,7 @@ pub fn write(
 
     // Per-run outputs.
     for r in results {
-        let d = dir
-            .join("runs")
-            .join(format!("{}-{}", r.planned.scenario, r.planned.plant))
-            .join(label(set, r));
+        let d = run_folder(dir, set, r);
         for (name, text) in [
             ("scenario.toml", r.planned.run.resolved_toml()),
             (
