@@ -153,6 +153,13 @@ impl Outcome {
         report::trajectory_columns(&self.output.trajectory, self.output.bands.is_some())
     }
 
+    /// Draws the run's arm moving into the GIF `path` (what `flexarm run --animate` writes as
+    /// `arm.gif`, [`report::animate`]); returns what it drew.
+    pub fn animate(&self, path: &Path) -> Result<report::animate::Animation> {
+        let cols = self.trajectory();
+        report::animate::write_gif(path, &self.scenario, &cols, &Default::default())
+    }
+
     /// Writes the folder `flexarm run` writes (scenario.toml, trajectory.csv, metrics.json,
     /// the plots when `plots`) into `dir`, replacing it whole; returns the files.
     pub fn write(&self, dir: &Path, plots: bool) -> Result<Vec<PathBuf>> {

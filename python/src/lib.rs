@@ -414,6 +414,13 @@ impl RunResult {
         Ok(files.iter().map(|f| f.display().to_string()).collect())
     }
 
+    /// animate(path): draws the arm moving into the GIF `path` (what `flexarm run --animate`
+    /// writes as arm.gif: 25 frames per second, at most 30 s); returns the path.
+    fn animate(&self, py: Python<'_>, path: PathBuf) -> PyResult<String> {
+        let a = py.detach(|| self.outcome.animate(&path)).map_err(err)?;
+        Ok(a.path.display().to_string())
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "RunResult(scenario='{}', controller='{}', completed={})",

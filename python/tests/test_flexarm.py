@@ -173,6 +173,45 @@ def test_write_gives_the_cli_folder(tmp_path):
     assert json.loads((tmp_path / "run" / "metrics.json").read_text()) == res.metrics
 
 
+def gif_frame_delays(data):
+    """The delay (1/100 s) of each frame of a GIF file, by walking its blocks (GIF89a spec)."""
+    assert data[:6] == b"GIF89a"
+    pos = 13
+    if data[10] & 0x80:
+        pos += 3 * 2 ** ((data[10] & 7) + 1)
+    delays, delay = [], None
+
+    def skip_sub_blocks(p):
+        while data[p]:
+            p += data[p] + 1
+        return p + 1
+
+    while data[pos] != 0x3B:
+        if data[pos] == 0x21:
+            if data[pos + 1] == 0xF9:
+                delay = int.from_bytes(data[pos + 4 : pos + 6], "little")
+            pos = skip_sub_blocks(pos + 2)
+        elif data[pos] == 0x2C:
+            flags = data[pos + 9]
+            pos += 10
+            if flags & 0x80:
+                pos += 3 * 2 ** ((flags & 7) + 1)
+            pos = skip_sub_blocks(pos + 1)
+            delays.append(delay)
+        else:
+            raise AssertionError(f"unknown GIF block 0x{data[pos]:02x} at {pos}")
+    return delays
+
+
+def test_animate_writes_the_gif_of_the_run(tmp_path):
+    """RunResult.animate writes what `flexarm run --animate` writes: a 0.2 s run is
+    ceil(0.2 s * 25/s) + 1 = 6 frames of 4/100 s."""
+    res = flexarm.run(lqr_sine_sampled(duration=0.2))
+    path = res.animate(str(tmp_path / "arm.gif"))
+    assert Path(path) == tmp_path / "arm.gif"
+    assert gif_frame_delays((tmp_path / "arm.gif").read_bytes()) == [4] * 6
+
+
 BAD = {
     "x0 shape": ("flexarm.Plant(flexarm.Arm.preset('srv02')).reset(np.zeros(3))", "x0"),
     "x0 nan": ("flexarm.Plant(flexarm.Arm.preset('srv02')).reset(np.array([0, np.nan, 0, 0.]))", "x0[1]"),
