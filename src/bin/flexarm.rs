@@ -531,15 +531,13 @@ fn run_animate(folders: &[PathBuf], magnify: Option<f64>, frame: Option<f64>) ->
             Some(t) => frame_of_folder(dir, t, &opts)?,
             None => animate_folder(dir, &opts)?,
         };
+        let what = match frame {
+            Some(_) => "one frame".to_string(),
+            None => format!("{} frames", a.plan.times.len()),
+        };
         println!(
-            "written: {} ({} frame(s) of {}, α × {}, {:.1} s)",
+            "written: {} ({what}, α × {}, {:.1} s)",
             a.path.display(),
-            if frame.is_some() {
-                1
-            } else {
-                a.plan.times.len()
-            },
-            a.plan.times.len(),
             a.magnify,
             start.elapsed().as_secs_f64()
         );
