@@ -1248,8 +1248,11 @@ pub fn frame_of_folder(dir: &Path, t: f64, opts: &AnimateOptions) -> Result<Anim
     write_frame_png(&dir.join(format!("arm_{t}s.png")), &sc, &cols, t, opts)
 }
 
+/// Trajectory columns: (name, samples), as [`super::trajectory_columns`] gives them.
+type Columns = Vec<(String, Vec<f64>)>;
+
 /// The resolved scenario and the trajectory columns of a run folder.
-fn read_folder(dir: &Path) -> Result<(Scenario, Vec<(String, Vec<f64>)>)> {
+fn read_folder(dir: &Path) -> Result<(Scenario, Columns)> {
     let toml = dir.join("scenario.toml");
     let csv = dir.join("trajectory.csv");
     for f in [&toml, &csv] {
