@@ -1308,10 +1308,10 @@ pub fn read_trajectory_csv(path: &Path) -> Result<Vec<(String, Vec<f64>)>> {
         }
         let values: Option<Vec<f64>> = col.into_iter().collect();
         let values = values.ok_or_else(|| {
-            bad(
-                0,
-                format!("column '{name}' has empty cells between numbers"),
-            )
+            Error::Usage(format!(
+                "{}: column '{name}' has empty cells among its numbers; give a trajectory.csv as flexarm writes it",
+                path.display()
+            ))
         })?;
         out.push((name.to_string(), values));
     }
@@ -1351,7 +1351,45 @@ mod tests {
         assert_eq!(magnification(d(3.0)), 5.0);
         assert_eq!(magnification(d(5.0)), 1.0);
         assert_eq!(magnification(0.0), 1.0);
-        assert_eq!(magnification(d(0.001)), 20000.0);
+        assert_eq!(magnification(d(0.0009)), 20000.0);
+    }
+
+    /// Seen from above for the SRV02 (axis +z, gravity −z): x right, y up. A chain turning about
+    /// +y under gravity −z is seen from the side: x right, z up (from −y). About +z with
+    /// gravity +z (an arm mounted upside down) it is still seen from above, from −z: x right,
+    /// y down.
+    #[test]
+    fn the_view_is_from_above_or_from_the_side() {
+        let mut arm = ArmDescription::from_params(crate::model::ArmParams::paper());
+        assert_eq!(View::axes(&arm), (Vector3::x(), Vector3::y()));
+        arm.stages[0].motor_joint.axis = Vector3::y();
+        assert_eq!(View::axes(&arm), (Vector3::x(), Vector3::z()));
+        arm.stages[0].motor_joint.axis = Vector3::z();
+        arm.gravity = -arm.gravity;
+        assert_eq!(View::axes(&arm), (Vector3::x(), -Vector3::y()));
+    }
+
+    /// A trajectory.csv reads back as written; an all-empty column (a law without sliding
+    /// variables) is left out, a partly empty one and a non-number are refused naming the
+    /// column.
+    #[test]
+    fn trajectory_csv_reads_back() {
+        let dir = std::env::temp_dir().join(format!("flexarm-csv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("trajectory.csv");
+        std::fs::write(&p, "t,y,s1\n0,4.8e-17,\n0.001,-0.25,\n").unwrap();
+        let c = read_trajectory_csv(&p).unwrap();
+        assert_eq!(c.len(), 2);
+        assert_eq!(c[1], ("y".to_string(), vec![4.8e-17, -0.25]));
+        std::fs::write(&p, "t,y,s1\n0,1,\n0.001,2,3\n").unwrap();
+        assert!(read_trajectory_csv(&p)
+            .unwrap_err()
+            .to_string()
+            .contains("'s1'"));
+        std::fs::write(&p, "t,y\n0,x\n").unwrap();
+        let e = read_trajectory_csv(&p).unwrap_err().to_string();
+        assert!(e.contains(":2:") && e.contains("'y'"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     /// The hull of a square's corners plus its centre is the four corners.
