@@ -76,13 +76,29 @@ fn last(cols: &[(String, Vec<f64>)], name: &str) -> f64 {
     *c.1.last().unwrap()
 }
 
-fn run_and_animate(sc: &Scenario, dir: &Path, opts: &AnimateOptions) -> (Animation, Decoded) {
+type Columns = Vec<(String, Vec<f64>)>;
+
+/// The paper's sine (the first embedded scenario), `duration` seconds long.
+fn paper_sine(duration: f64) -> Scenario {
+    Scenario::embedded()
+        .remove(0)
+        .modified(|s| s.timing.duration_s = duration)
+        .unwrap()
+}
+
+/// Runs `sc`, draws its animation into `<dir>/arm.gif` and decodes it; also returns the
+/// trajectory's columns.
+fn run_and_animate(
+    sc: &Scenario,
+    dir: &Path,
+    opts: &AnimateOptions,
+) -> (Animation, Decoded, Columns) {
     let out = sc.run(&mut |_| {}).unwrap();
     let cols = flexarm::report::trajectory_columns(&out.trajectory, out.bands.is_some());
     let path = dir.join("arm.gif");
     let a = animate::write_gif(&path, sc, &cols, opts).unwrap();
     let d = decode(&path);
-    (a, d)
+    (a, d, cols)
 }
 
 /// A 0.4 s run of the paper's sine: ⌈0.4 s · 25/s⌉ + 1 = 11 frames of 4/100 s each (0.44 s
@@ -90,12 +106,8 @@ fn run_and_animate(sc: &Scenario, dir: &Path, opts: &AnimateOptions) -> (Animati
 /// file decodes.
 #[test]
 fn a_short_run_has_its_frames_at_25_per_second() {
-    let sc = Scenario::embedded()
-        .remove(0)
-        .modified(|s| s.timing.duration_s = 0.4)
-        .unwrap();
     let dir = tmp("short");
-    let (a, d) = run_and_animate(&sc, &dir, &AnimateOptions::default());
+    let (a, d, _) = run_and_animate(&paper_sine(0.4), &dir, &AnimateOptions::default());
     assert_eq!(d.size, (WIDTH as usize, HEIGHT as usize));
     assert_eq!(d.delays.len(), 11);
     assert!(d.delays.iter().all(|&x| x == 4), "{:?}", d.delays);
@@ -116,15 +128,8 @@ fn a_short_run_has_its_frames_at_25_per_second() {
 /// of its centre. A wrong sign, a missing α or a mirrored view moves it by tens of pixels.
 #[test]
 fn the_srv02_tip_is_where_the_angles_put_it() {
-    let sc = Scenario::embedded()
-        .remove(0)
-        .modified(|s| s.timing.duration_s = 1.0)
-        .unwrap();
     let dir = tmp("srv02-tip");
-    let out = sc.run(&mut |_| {}).unwrap();
-    let cols = flexarm::report::trajectory_columns(&out.trajectory, out.bands.is_some());
-    let a = animate::write_gif(&dir.join("arm.gif"), &sc, &cols, &Default::default()).unwrap();
-    let d = decode(&dir.join("arm.gif"));
+    let (a, d, cols) = run_and_animate(&paper_sine(1.0), &dir, &AnimateOptions::default());
     let (theta, alpha) = (last(&cols, "theta"), last(&cols, "alpha"));
     assert!(a.magnify > 1.0, "the SRV02's deflection is drawn magnified");
     let q = theta + a.magnify * alpha;
@@ -156,11 +161,7 @@ fn a_chain_tip_is_at_the_recorded_tip() {
         .modified(|s| s.timing.duration_s = 1.0)
         .unwrap();
     let dir = tmp("chain-tip");
-    let (a, d) = run_and_animate(&sc, &dir, &AnimateOptions { magnify: Some(1.0) });
-    let out_cols = {
-        let out = sc.run(&mut |_| {}).unwrap();
-        flexarm::report::trajectory_columns(&out.trajectory, out.bands.is_some())
-    };
+    let (a, d, out_cols) = run_and_animate(&sc, &dir, &AnimateOptions { magnify: Some(1.0) });
     let tip = nalgebra::Vector3::new(
         last(&out_cols, "tip_x"),
         last(&out_cols, "tip_y"),
@@ -189,36 +190,40 @@ fn animate_redraws_a_finished_run_identically() {
         .replace("duration_s = 20.0", "duration_s = 0.3");
     assert!(text.contains("duration_s = 0.3"));
     std::fs::write(&scen, text).unwrap();
-    let bin = env!("CARGO_BIN_EXE_flexarm");
-    let st = Command::new(bin)
-        .args(["run", "--animate", "--no-plots", "-q", "-o"])
-        .arg(&out)
-        .arg(&scen)
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    let flexarm = |args: &[&std::ffi::OsStr]| {
+        let st = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(
+            st.status.success(),
+            "{}",
+            String::from_utf8_lossy(&st.stderr)
+        );
+    };
+    let os = |s: &'static str| std::ffi::OsStr::new(s);
+    flexarm(&[
+        os("run"),
+        os("--animate"),
+        os("--no-plots"),
+        os("-q"),
+        os("-o"),
+        out.as_os_str(),
+        scen.as_os_str(),
+    ]);
     let gif = out.join("paper_sine").join("arm.gif");
     let first = std::fs::read(&gif).unwrap();
     std::fs::remove_file(&gif).unwrap();
-    let st = Command::new(bin)
-        .arg("animate")
-        .arg(out.join("paper_sine"))
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    flexarm(&[os("animate"), out.join("paper_sine").as_os_str()]);
     assert!(
         first == std::fs::read(&gif).unwrap(),
         "the redrawn GIF differs"
     );
-    let st = Command::new(bin).arg("animate").arg(&out).output().unwrap();
+    let st = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .arg("animate")
+        .arg(&out)
+        .output()
+        .unwrap();
     assert_eq!(st.status.code(), Some(2));
     let err = String::from_utf8_lossy(&st.stderr);
     assert!(
