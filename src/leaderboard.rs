@@ -353,8 +353,11 @@ pub fn reference_rows(suite: &Suite) -> Result<Vec<Row>> {
     Ok(rows)
 }
 
+/// Rows with their ranks (from 1), best first.
+pub type Ranked = Vec<(usize, Row)>;
+
 /// The rows sorted by score (best first; ties by label), with their ranks from 1.
-pub fn ranked(mut rows: Vec<Row>) -> Vec<(usize, Row)> {
+pub fn ranked(mut rows: Vec<Row>) -> Ranked {
     rows.sort_by(|a, b| {
         b.score()
             .partial_cmp(&a.score())
@@ -572,7 +575,7 @@ pub fn evaluate(
     recompute: bool,
     dir: &Path,
     progress: &(dyn Fn(usize, usize) + Sync),
-) -> Result<(Vec<(usize, Row)>, Vec<PathBuf>)> {
+) -> Result<(Ranked, Vec<PathBuf>)> {
     let mut labels: Vec<&str> = contenders.iter().map(|c| c.label.as_str()).collect();
     labels.sort();
     if let Some(w) = labels.windows(2).find(|w| w[0] == w[1]) {
