@@ -356,8 +356,8 @@ fn info_dict<'py>(py: Python<'py>, task: &Task, envs: &[Episode]) -> PyResult<Bo
         }
         u.extend_from_slice(s.applied());
         st.extend_from_slice(x);
-        for j in 0..n {
-            cv.push(s.applied()[j].abs() / lim[j] - 1.0);
+        for (u, l) in s.applied().iter().zip(lim) {
+            cv.push(u.abs() / l - 1.0);
         }
         for j in 0..n {
             cv.push((x[4 * j] - x[4 * j + 2]).abs() - amax);
