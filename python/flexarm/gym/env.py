@@ -144,16 +144,21 @@ class FlexarmEnv(gym.Env):
         return self._core.scenario
 
     def _rebuild(self, options):
-        if options is not None and _options(options) != self._options:
-            fixed, randomize = _options(options)
-            self._core = _native.Episodes(**self._args, randomize=randomize, set=fixed)
-            self._options = (fixed, randomize)
+        """New episodes if `options` differ from the current ones; whether it rebuilt."""
+        if options is None or _options(options) == self._options:
+            return False
+        fixed, randomize = _options(options)
+        self._core = _native.Episodes(**self._args, randomize=randomize, set=fixed)
+        self._options = (fixed, randomize)
+        return True
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        self._rebuild(options)
+        rebuilt = self._rebuild(options)
         s = _seed_of(seed)
-        if s is None and not self._started:
+        # Without a seed: the series' next episode, or, for new episodes (the first reset, new
+        # options), a series seeded from the environment's np_random.
+        if s is None and (rebuilt or not self._started):
             s = int(self.np_random.integers(0, 2**63))
         obs = self._core.reset([s])[0]
         self._started = True

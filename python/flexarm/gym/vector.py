@@ -50,13 +50,14 @@ class FlexarmVectorEnv(VectorEnv):
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        if options is not None and _options(options) != self._options:
+        rebuilt = options is not None and _options(options) != self._options
+        if rebuilt:
             fixed, randomize = _options(options)
             self._core = _native.Episodes(**self._args, randomize=randomize, set=fixed)
             self._options = (fixed, randomize)
         if seed is None:
             seeds = [None] * self.num_envs
-            if not self._started:
+            if rebuilt or not self._started:
                 base = int(self.np_random.integers(0, 2**63))
                 seeds = [base + i for i in range(self.num_envs)]
         elif isinstance(seed, (list, tuple)):
