@@ -593,28 +593,9 @@ fn run_evaluate(
             });
     let bar = flexarm::progress::bar(runs, !common.quiet, "{bar:40} {pos}/{len} runs {elapsed}");
     let t0 = std::time::Instant::now();
-    let (rows, files) = if baselines_only {
-        let rows = leaderboard::evaluate_rows(&suite, &leaderboard::baselines(&suite), &|_, _| {
-            bar.inc(1)
-        })?;
-        let ranked = leaderboard::ranked(
-            rows.into_iter()
-                .map(|mut r| {
-                    r.baseline = true;
-                    r
-                })
-                .collect(),
-        );
-        std::fs::create_dir_all(&dir)
-            .map_err(|e| Error::Usage(format!("{}: {e}", dir.display())))?;
-        let cs = dir.join("leaderboard.csv");
-        let md = dir.join("leaderboard.md");
-        write_atomic(&cs, leaderboard::csv(&ranked).as_bytes())?;
-        write_atomic(&md, leaderboard::markdown(&suite, &ranked).as_bytes())?;
-        (ranked, vec![md, cs])
-    } else {
-        leaderboard::evaluate(&suite, &contenders, recompute, &dir, &|_, _| bar.inc(1))?
-    };
+    // With --baselines-only there are no contenders and the baselines are recomputed.
+    let (rows, files) =
+        leaderboard::evaluate(&suite, &contenders, recompute, &dir, &|_, _| bar.inc(1))?;
     bar.finish_and_clear();
     println!("| rank | controller | score | failures |\n|---:|---|---:|---:|");
     for (rank, r) in &rows {
@@ -630,11 +611,7 @@ fn run_evaluate(
         "\n{} run(s) in {:.1} s; * a baseline; written: {}",
         runs,
         t0.elapsed().as_secs_f64(),
-        files
-            .iter()
-            .map(|f| f.display().to_string())
-            .collect::<Vec<_>>()
-            .join(", ")
+        listed(&files)
     );
     Ok(ExitCode::SUCCESS)
 }
@@ -723,15 +700,17 @@ fn run_validate(opts: &ValidateOptions, common: &Common) -> Result<ExitCode> {
         .join(" ");
     let files = validate::write(&v, &common.out.join("validate"), &command)?;
     println!("{}", validate::report_md(&v, &command));
-    println!(
-        "written: {}",
-        files
-            .iter()
-            .map(|f| f.display().to_string())
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
+    println!("written: {}", listed(&files));
     Ok(ExitCode::SUCCESS)
+}
+
+/// Paths joined by ", " for a "written: …" line.
+fn listed(files: &[PathBuf]) -> String {
+    files
+        .iter()
+        .map(|f| f.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 fn run_compare(
