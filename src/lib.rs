@@ -61,9 +61,11 @@
 //! - [`compare`]: every controller on every scenario, and the comparison's report;
 //! - [`validate`]: the rapier plant against the analytic model;
 //! - [`sweep`]: parameter sweeps, Monte Carlo studies and their shards;
+//! - [`analysis`]: the linear analysis of a scenario's closed loop (eigenvalues, locus);
 //! - [`embedded`], [`text`], [`progress`]: the embedded scenario files, presentation helpers
 //!   and progress bars shared by the commands.
 
+pub mod analysis;
 pub mod app;
 pub mod compare;
 pub mod control;

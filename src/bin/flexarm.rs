@@ -268,6 +268,40 @@ Exit codes: 0 ranked (a controller that diverges is a result: its failures count
         #[arg(long, conflicts_with_all = ["controller", "controller_file"])]
         baselines_only: bool,
     },
+    /// Linear analysis of a scenario's closed loop: eigenvalues, locus, the mode that goes unstable.
+    #[command(
+        long_about = "Linearize a scenario's closed loop (its plant, its law with the law's internal states: surface integrators, the sliding mode differentiator, filters) and write its eigenvalues, in two forms:
+  continuous: the ODE of the continuous loop, dw/dt = F(w) with w = (plant state x, law states z); stable when every eigenvalue has Re < 0 (s^-1);
+  sampled: the sampled loop's one-period map w_k -> w_k+1 at timing.period_s (input held over the period, the plant's own integrator, the law's states by timing.controller_integrator with the sample held); stable when every eigenvalue is inside the unit circle.
+The scenario's coupling decides which form gives the verdict; both are written.
+
+Point: at rest (x = 0, reference 0; the law's states from its start), or with --along N at N frozen points along the reference (t = i*duration/N: each stage on its reference with no deflection, the reference held). --vary FIELD=FROM..TO[:STEPS] repeats the analysis at rest for STEPS values (default 11) of a scenario field (a path as in sweep files: plant.stiffness_scale, timing.period_s, controller.gains.lambda2, ...) and reports where the loop crosses the stability boundary and which mode crosses.
+
+Method: central differences of the code's own plant and law (relative step 1e-7; docs/ANALYSIS.md gives the error). Left out, and said so in analysis.md: saturation (the unsaturated law; a point at the limit is flagged), a barrier law's clamp (linearized inside its band |s| < eps), sensors and actuator models, the disturbance (an additive input). A rapier scenario is linearized on the analytic model of the same true arm. A digital law (a user's step function) cannot be linearized.
+
+Writes <out>/<name>/ (default results/analyze/<name>/ when --out is left at its default):
+  eigenvalues.csv  one row per eigenvalue, form and point: value, modulus, continuous-time rate (ln(mu)/T for the map), frequency (Hz), damping ratio, stable, and the states it lives in (participation factors >= 0.1; states y, ydot, theta, thetadot per stage, then the law's: z1, z2, eta, vo for the ISMC laws);
+  locus.png        the eigenvalues at each point coloured from the first value to the last, the imaginary axis and the unit circle drawn;
+  analysis.md      stable or not, the margin, the least stable mode at each point, the first crossing and its mode, every eigenvalue at the first point, what the linear model assumes.
+
+Examples:
+  flexarm analyze scenarios/paper_sine.toml
+  flexarm analyze scenarios/paper_sine.toml --vary controller.gains.lambda2=0.01..1:12
+  flexarm analyze scenarios/nlink/track_sine_2dsfl.toml --vary plant.stiffness_scale=0.7..1.3:13
+  flexarm analyze lqr_sine --along 5
+
+Exit codes: 0 written (an unstable loop is a result); 1 I/O failure; 2 bad input (scenario, field, range)."
+    )]
+    Analyze {
+        /// A scenario file (TOML), or a built-in scenario's name (paper_sine, nlink/track_sine_2dsfl, ...).
+        scenario: String,
+        /// Vary a field at rest: FIELD=FROM..TO[:STEPS] (STEPS values, default 11).
+        #[arg(long, value_name = "FIELD=FROM..TO[:STEPS]")]
+        vary: Option<String>,
+        /// Linearize at N frozen points along the reference instead of at rest.
+        #[arg(long, value_name = "N", conflicts_with = "vary")]
+        along: Option<usize>,
+    },
     /// Parameter sweeps and Monte Carlo studies of one scenario (a sweep file, TOML).
     #[command(
         long_about = "Run a sweep file: one base scenario, [[axis]] tables that vary fields of its TOML (grid values, ranges, seeded random draws), every case in parallel (--jobs). The sweep file is checked before any case runs: every axis value is resolved on the base scenario, and so are the corners; a bad file stops with exit code 2 and an error naming the file, the axis and the fix, before anything is written. The total work (controller ticks over all cases) must stay under --max-total-ticks.
@@ -444,6 +478,14 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
     {
         return run_animate(folders, *magnify, *frame);
     }
+    if let Some(Command::Analyze {
+        scenario,
+        vary,
+        along,
+    }) = &cli.command
+    {
+        return run_analyze(scenario, vary.as_deref(), *along, &arms, &cli.common);
+    }
     if let Some(Command::Sweep(args)) = &cli.command {
         return run_sweep(args, &arms, &cli.common);
     }
@@ -523,6 +565,7 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
             | Command::Arm { .. }
             | Command::Sweep(_)
             | Command::Evaluate { .. }
+            | Command::Analyze { .. }
             | Command::Animate { .. },
         ) => {
             unreachable!("dispatched above")
@@ -712,6 +755,50 @@ fn run_animate(folders: &[PathBuf], magnify: Option<f64>, frame: Option<f64>) ->
             start.elapsed().as_secs_f64()
         );
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn run_analyze(
+    scenario: &str,
+    vary: Option<&str>,
+    along: Option<usize>,
+    arms: &Arc<ArmCache>,
+    common: &Common,
+) -> Result<ExitCode> {
+    use flexarm::analysis::{analyze, Options, Vary};
+    let path = std::path::Path::new(scenario);
+    let sc = if path.exists() {
+        Scenario::from_file_in(path, arms)?
+    } else if scenario.ends_with(".toml") {
+        return Err(Error::Usage(format!(
+            "{scenario}: no such scenario file (give a .toml file or a built-in name)"
+        )));
+    } else {
+        Scenario::builtin(scenario)?
+    };
+    let opts = Options {
+        vary: vary.map(Vary::parse).transpose()?,
+        along,
+    };
+    let a = analyze(&sc, &opts)?;
+    let base = if common.out == std::path::Path::new("results") {
+        common.out.join("analyze")
+    } else {
+        common.out.clone()
+    };
+    let dir = base.join(&sc.spec.name);
+    a.write(&dir)?;
+    println!(
+        "{}: {} ({} loop), margin {:+.4e}; written: {}",
+        sc.spec.name,
+        if a.stable() { "stable" } else { "unstable" },
+        a.form.name(),
+        a.points
+            .iter()
+            .map(|p| p.margin(a.form))
+            .fold(f64::NEG_INFINITY, f64::max),
+        dir.display()
+    );
     Ok(ExitCode::SUCCESS)
 }
 

@@ -81,7 +81,7 @@ fn render(dir: &Path, file: &str, draw: impl FnOnce(&Path) -> DrawResult) -> Res
 }
 
 /// Viridis, piecewise linear through five of its colours.
-fn viridis(t: f64) -> RGBColor {
+pub(crate) fn viridis(t: f64) -> RGBColor {
     const STOPS: [(f64, f64, f64); 5] = [
         (68.0, 1.0, 84.0),
         (59.0, 82.0, 139.0),

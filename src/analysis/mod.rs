@@ -1,0 +1,934 @@
+//! The linear analysis of a scenario's closed loop (`flexarm analyze`, `docs/ANALYSIS.md`).
+//!
+//! The closed loop of a scenario (its plant's ODE, its law with the law's internal states:
+//! integrators, surfaces, the sliding mode differentiator, filters) is linearized about a point
+//! in two forms:
+//! - the continuous loop ẇ = F(w), w = (x, z), F = (plant ẋ = f(t, x, u(x, r, z)), law ż):
+//!   the Jacobian J = ∂F/∂w (s⁻¹), stable when every eigenvalue λ of J has Re λ < 0;
+//! - the sampled loop's one-period map w_k → w_{k+1} at T = `timing.period_s`: u_k from the
+//!   sample, held while the plant advances over T with its own integrator (`Plant::advance`)
+//!   and the law's states are integrated with the sample held (forward Euler or RK4 substeps,
+//!   as `timing.controller_integrator` says, `src/sim/sampled.rs`): the Jacobian Φ = ∂w_{k+1}/∂w_k,
+//!   stable when every eigenvalue μ of Φ has |μ| < 1.
+//!
+//! Both Jacobians are central differences of the code's own functions
+//! ([`crate::plant::OdePlant::derivative`], [`crate::plant::Plant::advance`],
+//! [`crate::control::Controller::eval`]), never a hand copy of the equations: column k is
+//! (G(w + h_k e_k) − G(w − h_k e_k)) / (2 h_k) with h_k = [`STEP`]·max(1, |w_k|). The
+//! truncation error is O(h²) (1e-14 relative on these smooth fields), the round-off about
+//! ε·|G|/h ≈ 1e-9·|G|: for the SMD's rows (|∂F/∂w| ≈ 1e5 s⁻¹) a few 1e-4 s⁻¹, far below every
+//! margin this analysis reports.
+//!
+//! What the linear model leaves out, and says so in its notes: saturation (the unsaturated law
+//! is linearized; a point where the input is at its limit is flagged), a barrier law's clamp
+//! (linearized inside its band |s| < ε, where the barrier −λ s/(ε − |s|) is smooth; its
+//! slope at s = 0 is −λ/ε), sensors and actuator models (the exact state is fed back), and
+//! the disturbance (an additive input: it does not enter the Jacobian). A rapier scenario has
+//! no ODE: the analytic model of the same true arm is linearized in its place.
+//!
+//! Each eigenvalue's states are its participation factors p_i = |u_i v_i| / Σ|u_j v_j| (v the
+//! right eigenvector, u the left one, both by inverse iteration on J − λI with complex
+//! arithmetic): unit-free, unlike the eigenvector's own entries (rad beside V/s).
+
+mod plot;
+
+use std::path::Path;
+
+use nalgebra::{Complex, DMatrix, DVector};
+
+use crate::control::{Controller, Eval};
+use crate::error::{Error, Result};
+use crate::numerics::Rk4;
+use crate::plant::{OdePlant, Plant};
+use crate::reference::RefSample;
+use crate::scenario::factory::AnalyticModel;
+use crate::scenario::{Integrator, PlantKind, Scenario};
+use crate::sim::{Coupling, CtrlIntegrator};
+
+/// Relative step of the central differences (see the module doc).
+pub const STEP: f64 = 1e-7;
+
+/// A participation share below this is not listed among a mode's states.
+pub const SHARE_SHOWN: f64 = 0.1;
+
+/// What to analyze besides the point at rest.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Options {
+    /// Vary one field over a range (the locus).
+    pub vary: Option<Vary>,
+    /// Linearize at this many frozen points along the reference (t = i·duration/N,
+    /// i = 1…N) instead of at rest.
+    pub along: Option<usize>,
+}
+
+/// `FIELD=FROM..TO[:STEPS]`: a field path (as in sweep files) and its values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Vary {
+    pub field: String,
+    pub values: Vec<f64>,
+}
+
+impl Vary {
+    /// Parses `FIELD=FROM..TO[:STEPS]` (STEPS ≥ 2 values evenly spaced from FROM to TO
+    /// inclusive, default 11).
+    pub fn parse(s: &str) -> Result<Vary> {
+        let bad = |why: &str| {
+            Error::Usage(format!(
+                "--vary '{s}': {why}; write FIELD=FROM..TO[:STEPS], e.g. plant.stiffness_scale=0.7..1.3:13"
+            ))
+        };
+        let (field, range) = s.split_once('=').ok_or_else(|| bad("no '='"))?;
+        let (range, steps) = match range.split_once(':') {
+            Some((r, n)) => (
+                r,
+                n.trim()
+                    .parse::<usize>()
+                    .map_err(|_| bad("STEPS is not a whole number"))?,
+            ),
+            None => (range, 11),
+        };
+        let (a, b) = range.split_once("..").ok_or_else(|| bad("no '..'"))?;
+        let num = |v: &str| v.trim().parse::<f64>().ok().filter(|x| x.is_finite());
+        let (a, b) = match (num(a), num(b)) {
+            (Some(a), Some(b)) => (a, b),
+            _ => return Err(bad("FROM and TO must be finite numbers")),
+        };
+        if steps < 2 {
+            return Err(bad("STEPS must be at least 2"));
+        }
+        if a == b {
+            return Err(bad("FROM equals TO"));
+        }
+        let field = field.trim().to_string();
+        if field.is_empty() {
+            return Err(bad("no FIELD"));
+        }
+        let values = (0..steps)
+            .map(|i| a + (b - a) * i as f64 / (steps - 1) as f64)
+            .collect();
+        Ok(Vary { field, values })
+    }
+}
+
+/// Which linearization decides stability.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Form {
+    /// The continuous loop's ODE (eigenvalues λ, s⁻¹; stable when Re λ < 0).
+    Continuous,
+    /// The sampled loop's one-period map (eigenvalues μ; stable when |μ| < 1).
+    Sampled,
+}
+
+impl Form {
+    pub fn name(self) -> &'static str {
+        match self {
+            Form::Continuous => "continuous",
+            Form::Sampled => "sampled",
+        }
+    }
+}
+
+/// One eigenvalue of a linearization.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mode {
+    /// λ (continuous, s⁻¹) or μ (sampled map, dimensionless).
+    pub value: Complex<f64>,
+    /// The continuous-time equivalent s⁻¹: λ itself, or ln(μ)/T (`None` for μ = 0).
+    pub rate: Option<Complex<f64>>,
+    /// The participation factors (share per state, summing to 1).
+    pub participation: Vec<f64>,
+}
+
+impl Mode {
+    /// Frequency |Im s|/2π (Hz) of the continuous equivalent.
+    pub fn freq_hz(&self) -> Option<f64> {
+        self.rate.map(|s| s.im.abs() / std::f64::consts::TAU)
+    }
+
+    /// Damping ratio −Re s/|s| of the continuous equivalent (`None` for s = 0).
+    pub fn damping(&self) -> Option<f64> {
+        self.rate
+            .filter(|s| s.norm() > 0.0)
+            .map(|s| -s.re / s.norm())
+    }
+
+    /// The distance past the stability boundary: Re λ (continuous) or |μ| − 1 (sampled);
+    /// positive = unstable.
+    pub fn margin(&self, form: Form) -> f64 {
+        match form {
+            Form::Continuous => self.value.re,
+            Form::Sampled => self.value.norm() - 1.0,
+        }
+    }
+
+    /// The states with a participation share of at least [`SHARE_SHOWN`], largest first.
+    pub fn states<'a>(&self, names: &'a [String]) -> Vec<(&'a str, f64)> {
+        let mut v: Vec<(&str, f64)> = names
+            .iter()
+            .zip(&self.participation)
+            .filter(|(_, &p)| p >= SHARE_SHOWN)
+            .map(|(n, &p)| (n.as_str(), p))
+            .collect();
+        v.sort_by(|a, b| b.1.total_cmp(&a.1));
+        v
+    }
+}
+
+/// The linearization at one point (one value of the varied field, or one frozen time).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Point {
+    /// The varied field's value, the frozen time (s) along the reference, or 0 at rest.
+    pub at: f64,
+    /// The Jacobian of the continuous loop, J = ∂F/∂w (s⁻¹).
+    pub jacobian: DMatrix<f64>,
+    /// The Jacobian of the sampled loop's one-period map, Φ = ∂w_{k+1}/∂w_k.
+    pub map: DMatrix<f64>,
+    /// The period T of the map (s).
+    pub period: f64,
+    /// Eigenvalues of J, rightmost first.
+    pub continuous: Vec<Mode>,
+    /// Eigenvalues of Φ, largest modulus first.
+    pub sampled: Vec<Mode>,
+}
+
+impl Point {
+    /// The modes of `form`.
+    pub fn modes(&self, form: Form) -> &[Mode] {
+        match form {
+            Form::Continuous => &self.continuous,
+            Form::Sampled => &self.sampled,
+        }
+    }
+
+    /// The least stable mode of `form` (largest margin).
+    pub fn critical(&self, form: Form) -> &Mode {
+        &self.modes(form)[0]
+    }
+
+    /// The stability margin of `form`: the largest [`Mode::margin`] (negative = stable).
+    pub fn margin(&self, form: Form) -> f64 {
+        self.critical(form).margin(form)
+    }
+}
+
+/// What the points are laid along.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Axis {
+    /// One point, at rest.
+    Rest,
+    /// A field's values (at rest).
+    Field(String),
+    /// Frozen times along the reference (s).
+    Time,
+}
+
+/// A scenario's linear analysis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Analysis {
+    /// The scenario's name.
+    pub scenario: String,
+    /// The law's name.
+    pub controller: String,
+    /// The form that decides stability: the scenario's coupling.
+    pub form: Form,
+    pub axis: Axis,
+    pub points: Vec<Point>,
+    /// The state names: per stage y, ẏ, θ, θ̇ (stage number appended for N > 1), then the
+    /// law's states.
+    pub states: Vec<String>,
+    /// What the linear model leaves out or assumes, for the report.
+    pub notes: Vec<String>,
+}
+
+/// A boundary crossing along the axis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Crossing {
+    /// The axis value where the margin crosses zero (linear interpolation between the points).
+    pub at: f64,
+    /// Whether the loop becomes unstable (true) or stable (false) there.
+    pub to_unstable: bool,
+    /// The point past the crossing and its mode that crosses.
+    pub point: usize,
+}
+
+impl Analysis {
+    /// The first crossing of the stability boundary along the axis, if any.
+    pub fn first_crossing(&self) -> Option<Crossing> {
+        let m: Vec<f64> = self.points.iter().map(|p| p.margin(self.form)).collect();
+        (1..m.len()).find_map(|i| {
+            let (a, b) = (m[i - 1], m[i]);
+            ((a < 0.0) != (b < 0.0)).then(|| {
+                let (x0, x1) = (self.points[i - 1].at, self.points[i].at);
+                Crossing {
+                    at: x0 + (x1 - x0) * a / (a - b),
+                    to_unstable: b >= 0.0,
+                    point: if b >= 0.0 { i } else { i - 1 },
+                }
+            })
+        })
+    }
+
+    /// Whether every point is stable in the deciding form.
+    pub fn stable(&self) -> bool {
+        self.points.iter().all(|p| p.margin(self.form) < 0.0)
+    }
+
+    /// Writes `eigenvalues.csv`, `locus.png` and `analysis.md` into `dir` (each atomically);
+    /// returns the file names.
+    pub fn write(&self, dir: &Path) -> Result<Vec<String>> {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        crate::report::write_atomic(&dir.join("eigenvalues.csv"), self.csv().as_bytes())?;
+        plot::locus(self, &dir.join("locus.png"))?;
+        crate::report::write_atomic(&dir.join("analysis.md"), self.markdown().as_bytes())?;
+        Ok(vec![
+            "eigenvalues.csv".into(),
+            "locus.png".into(),
+            "analysis.md".into(),
+        ])
+    }
+
+    /// The axis column's name in the CSV.
+    fn axis_name(&self) -> &str {
+        match &self.axis {
+            Axis::Rest => "at",
+            Axis::Field(f) => f,
+            Axis::Time => "t_s",
+        }
+    }
+
+    /// eigenvalues.csv: one row per eigenvalue of each form at each point.
+    pub fn csv(&self) -> String {
+        let mut s = format!(
+            "{},form,index,re,im,modulus,rate_re_per_s,rate_im_per_s,freq_hz,damping,stable,states\n",
+            csv_field(self.axis_name())
+        );
+        for p in &self.points {
+            for form in [Form::Continuous, Form::Sampled] {
+                for (i, m) in p.modes(form).iter().enumerate() {
+                    let opt = |v: Option<f64>| v.map(|x| format!("{x:e}")).unwrap_or_default();
+                    let states: Vec<String> = m
+                        .states(&self.states)
+                        .iter()
+                        .map(|(n, p)| format!("{n}:{p:.2}"))
+                        .collect();
+                    s += &format!(
+                        "{:e},{},{},{:e},{:e},{:e},{},{},{},{},{},{}\n",
+                        p.at,
+                        form.name(),
+                        i,
+                        m.value.re,
+                        m.value.im,
+                        m.value.norm(),
+                        opt(m.rate.map(|r| r.re)),
+                        opt(m.rate.map(|r| r.im)),
+                        opt(m.freq_hz()),
+                        opt(m.damping()),
+                        m.margin(form) < 0.0,
+                        csv_field(&states.join(" "))
+                    );
+                }
+            }
+        }
+        s
+    }
+
+    /// analysis.md: the verdict, the margin, the least stable modes, the crossing, the notes.
+    pub fn markdown(&self) -> String {
+        let f = self.form;
+        let mut s = format!(
+            "# Linear analysis: {} ({})\n\n",
+            self.scenario, self.controller
+        );
+        let boundary = match f {
+            Form::Continuous => "Re λ < 0",
+            Form::Sampled => "|μ| < 1",
+        };
+        s += &format!(
+            "Deciding form: the **{}** loop (the scenario's coupling; stable when {boundary}). Both forms are in eigenvalues.csv.\n\n",
+            f.name()
+        );
+        let at = |p: &Point| match &self.axis {
+            Axis::Rest => "at rest".to_string(),
+            Axis::Field(name) => format!("{name} = {}", fmt(p.at)),
+            Axis::Time => format!("frozen at t = {} s", fmt(p.at)),
+        };
+        s += &format!(
+            "**{}**",
+            if self.stable() {
+                "Stable at every point."
+            } else if self.points.iter().all(|p| p.margin(f) >= 0.0) {
+                "Unstable at every point."
+            } else {
+                "Stable at some points, unstable at others."
+            }
+        );
+        s += "\n\n| point | margin | least stable mode | freq (Hz) | damping | states |\n|---|---|---|---|---|---|\n";
+        for p in &self.points {
+            let m = p.critical(f);
+            s += &format!(
+                "| {} | {} | {} | {} | {} | {} |\n",
+                at(p),
+                fmt_margin(m.margin(f), f),
+                fmt_mode(m, f),
+                m.freq_hz().map(|x| format!("{x:.3}")).unwrap_or_default(),
+                m.damping().map(|x| format!("{x:.3}")).unwrap_or_default(),
+                states_text(m, &self.states)
+            );
+        }
+        s += "\nMargin: the largest Re λ (s⁻¹) of the continuous loop, or the largest |μ| − 1 of the sampled map; negative is stable.\n";
+        if let Some(c) = self.first_crossing() {
+            let p = &self.points[c.point];
+            let m = p.critical(f);
+            s += &format!(
+                "\n## Crossing\n\nThe loop becomes **{}** at {} ≈ {} (linear interpolation of the margin between the points). The mode that crosses: {} ({} Hz), in {}.\n",
+                if c.to_unstable { "unstable" } else { "stable" },
+                self.axis_name(),
+                fmt(c.at),
+                fmt_mode(m, f),
+                m.freq_hz().map(|x| format!("{x:.3}")).unwrap_or_default(),
+                states_text(m, &self.states)
+            );
+        } else if self.points.len() > 1 {
+            s += "\nNo crossing of the stability boundary over the range.\n";
+        }
+        if let Some(p) = self.points.first() {
+            s += &format!(
+                "\n## Every eigenvalue ({}; one line per conjugate pair)\n\n| {} | freq (Hz) | damping | states |\n|---|---|---|---|\n",
+                at(p),
+                if f == Form::Continuous { "λ (s⁻¹)" } else { "μ" }
+            );
+            for m in p.modes(f).iter().filter(|m| m.value.im >= 0.0) {
+                s += &format!(
+                    "| {} | {} | {} | {} |\n",
+                    fmt_mode(m, f),
+                    m.freq_hz().map(|x| format!("{x:.3}")).unwrap_or_default(),
+                    m.damping().map(|x| format!("{x:.3}")).unwrap_or_default(),
+                    states_text(m, &self.states)
+                );
+            }
+        }
+        s += "\n## What the linear model assumes\n\n";
+        for n in &self.notes {
+            s += &format!("- {n}\n");
+        }
+        s += &format!(
+            "- Jacobians: central differences of the code's own plant and law, relative step {STEP:e} (docs/ANALYSIS.md). States of a mode: participation factors |u_i v_i| (shares ≥ {SHARE_SHOWN}).\n"
+        );
+        s
+    }
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+fn fmt(x: f64) -> String {
+    crate::text::fmt_num(x)
+}
+
+fn fmt_margin(m: f64, f: Form) -> String {
+    match f {
+        Form::Continuous => format!("{m:+.4} s⁻¹"),
+        Form::Sampled => format!("{m:+.3e}"),
+    }
+}
+
+fn fmt_mode(m: &Mode, f: Form) -> String {
+    let v = m.value;
+    match f {
+        Form::Continuous => {
+            if v.im == 0.0 {
+                format!("{:.4} s⁻¹", v.re)
+            } else {
+                format!("{:.4} ± {:.4}i s⁻¹", v.re, v.im.abs())
+            }
+        }
+        Form::Sampled => {
+            let r = m
+                .rate
+                .map(|r| format!(" (ln μ/T = {:.4} ± {:.4}i s⁻¹)", r.re, r.im.abs()))
+                .unwrap_or_default();
+            format!(
+                "|μ| = {:.8}, μ = {:.8} ± {:.8}i{r}",
+                v.norm(),
+                v.re,
+                v.im.abs()
+            )
+        }
+    }
+}
+
+fn states_text(m: &Mode, names: &[String]) -> String {
+    m.states(names)
+        .iter()
+        .map(|(n, p)| format!("{n} {:.0} %", 100.0 * p))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Analyzes `sc`: at rest, along `opts.vary`'s values (at rest), or at `opts.along` frozen
+/// points along the reference. An error for a law that runs in the sampled coupling only (a
+/// digital law: its state is not the analysis's to hold) and for `vary` with `along`.
+pub fn analyze(sc: &Scenario, opts: &Options) -> Result<Analysis> {
+    if opts.vary.is_some() && opts.along.is_some() {
+        return Err(Error::Usage(
+            "--vary and --along: give one (a field's locus at rest, or frozen points along the reference)".into(),
+        ));
+    }
+    if opts.along == Some(0) {
+        return Err(Error::Usage(
+            "--along 0: give the number of frozen points along the reference, at least 1".into(),
+        ));
+    }
+    let (axis, cases): (Axis, Vec<(f64, Scenario, f64, bool)>) = match (&opts.vary, opts.along) {
+        (Some(v), _) => {
+            let cases = v
+                .values
+                .iter()
+                .map(|&x| Ok((x, set_number(sc, &v.field, x)?, 0.0, false)))
+                .collect::<Result<Vec<_>>>()?;
+            (Axis::Field(v.field.clone()), cases)
+        }
+        (None, Some(n)) => {
+            let d = sc.spec.timing.duration_s;
+            let cases = (1..=n)
+                .map(|i| {
+                    let t = d * i as f64 / n as f64;
+                    (t, sc.clone(), t, true)
+                })
+                .collect();
+            (Axis::Time, cases)
+        }
+        (None, None) => (Axis::Rest, vec![(0.0, sc.clone(), 0.0, false)]),
+    };
+    let mut notes = Vec::new();
+    let mut points = Vec::new();
+    let mut states = Vec::new();
+    let mut controller = String::new();
+    for (at, case, t, along) in &cases {
+        let lin = linearize(case, *t, *along)?;
+        for n in lin.notes {
+            if !notes.contains(&n) {
+                notes.push(n);
+            }
+        }
+        states = lin.states;
+        controller = lin.controller;
+        let period = lin.period;
+        let continuous = modes(&lin.jacobian, None);
+        let sampled = modes(&lin.map, Some(period));
+        points.push(Point {
+            at: *at,
+            jacobian: lin.jacobian,
+            map: lin.map,
+            period,
+            continuous,
+            sampled,
+        });
+    }
+    let form = match (sc.sim.coupling, sc.spec.timing.integrator) {
+        (Coupling::Sampled, _) => Form::Sampled,
+        (Coupling::Continuous, _) => Form::Continuous,
+    };
+    if sc.spec.timing.integrator == Integrator::Stiff {
+        notes.push("timing.integrator = \"stiff\": the continuous loop is the ODE the stiff integrator solves; the sampled map uses the RK4/Euler loop at timing.period_s".into());
+    }
+    Ok(Analysis {
+        scenario: sc.spec.name.clone(),
+        controller,
+        form,
+        axis,
+        points,
+        states,
+        notes,
+    })
+}
+
+/// `sc` with the number `x` at `field` (a float, or an integer when the field wants one).
+fn set_number(sc: &Scenario, field: &str, x: f64) -> Result<Scenario> {
+    match sc.set(field, toml::Value::Float(x)) {
+        Ok(s) => Ok(s),
+        Err(e) if x.fract() == 0.0 && x.abs() < 9e15 => {
+            sc.set(field, toml::Value::Integer(x as i64)).map_err(|_| e)
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// The two Jacobians of a scenario's loop at one point.
+#[derive(Clone, Debug)]
+pub struct Linearization {
+    /// J = ∂F/∂w of the continuous loop (s⁻¹).
+    pub jacobian: DMatrix<f64>,
+    /// Φ = ∂w_{k+1}/∂w_k of the sampled loop's one-period map.
+    pub map: DMatrix<f64>,
+    pub period: f64,
+    /// The operating point w = (x, z).
+    pub point: Vec<f64>,
+    pub states: Vec<String>,
+    pub controller: String,
+    pub notes: Vec<String>,
+}
+
+/// The scenario's ODE plant (its analytic model of the true arm).
+fn ode_plant(sc: &Scenario) -> Result<Box<dyn OdePlant>> {
+    Ok(match AnalyticModel::for_arm(&sc.true_arm) {
+        AnalyticModel::FourState => Box::new(sc.analytic_plant()),
+        AnalyticModel::Chain => Box::new(sc.chain_plant()?),
+    })
+}
+
+/// Linearizes `sc`'s loop at rest (x = 0, r = 0, t = 0) or, with `along`, at the frozen point
+/// of its reference at `t`: each stage on its reference with no deflection (y = θ = xd,
+/// ẏ = θ̇ = ẋd), the law's states from its start at that point, the reference held at r(t).
+pub fn linearize(sc: &Scenario, t: f64, along: bool) -> Result<Linearization> {
+    let law = sc.controller()?;
+    if law.sampled_only() {
+        return Err(Error::Usage(format!(
+            "{}: the law '{}' is a digital law run once per sample; its state is its own, so the loop cannot be linearized",
+            sc.source,
+            law.name()
+        )));
+    }
+    let n = sc.n_stages();
+    let nx = 4 * n;
+    let nz = law.n_states();
+    let mut notes = Vec::new();
+    let mut plant = ode_plant(sc)?;
+    if sc.spec.plant.kind == PlantKind::Rapier {
+        notes.push(format!(
+            "plant.kind = \"rapier\" has no ODE: the analytic model of the same true arm ({}) is linearized in its place",
+            match AnalyticModel::for_arm(&sc.true_arm) {
+                AnalyticModel::FourState => "the 4-state model",
+                AnalyticModel::Chain => "the articulated-body chain",
+            }
+        ));
+    }
+    let r: Vec<RefSample> = if along {
+        sc.references.iter().map(|rf| rf.sample(t)).collect()
+    } else {
+        vec![RefSample::default(); n]
+    };
+    let mut x0 = vec![0.0; nx];
+    if along {
+        for (j, rs) in r.iter().enumerate() {
+            x0[4 * j..4 * j + 4].copy_from_slice(&[rs.xd, rs.xd_dot, rs.xd, rs.xd_dot]);
+        }
+        notes.push("frozen points: each stage on its reference with no deflection (y = θ = xd, ẏ = θ̇ = ẋd), the law's states from its start there, the reference held at r(t): a frozen-time linearization, not an equilibrium".into());
+    } else {
+        notes.push("at rest: x = 0, reference 0, the law's states from its start at rest".into());
+    }
+    let mut z0 = vec![0.0; nz];
+    law.init(t, &x0, &r, &mut z0);
+    let mut ev = Eval::for_controller(&*law);
+    law.eval(t, &x0, &r, &z0, &mut ev);
+    if let Some(b) = law.bands() {
+        let s: Vec<String> = ev
+            .stages
+            .iter()
+            .zip(&b)
+            .map(|(e, b)| {
+                format!(
+                    "|s1|/ε1 = {:.3}, |s2|/ε2 = {:.3}",
+                    e.s[0].abs() / b[0],
+                    e.s[1].abs() / b[1]
+                )
+            })
+            .collect();
+        if ev.any_escaped() {
+            return Err(Error::Usage(format!(
+                "{}: the law's sliding variables are outside their bands at the operating point ({}); the clamped barrier has no linearization there",
+                sc.source,
+                s.join("; ")
+            )));
+        }
+        notes.push(format!(
+            "barrier law: linearized inside its band |s| < ε (at the point {}); the clamp at the band's edge (|s| ≥ ε) is not in the linear model",
+            s.join("; ")
+        ));
+    }
+    if let Some(lim) = &sc.sim.saturation {
+        let at_limit = ev.stages.iter().zip(lim).any(|(e, l)| e.u.abs() >= *l);
+        notes.push(if at_limit {
+            "saturation: the input is at its limit at the operating point; the unsaturated law is linearized (the saturated loop's gain is 0 there)".into()
+        } else {
+            "saturation: ignored (the input is inside its limit at the operating point)".into()
+        });
+    }
+    if sc.sim.sensors.is_some() || sc.sim.actuator.is_some() {
+        notes.push("sensors and actuator models: left out (the exact state is fed back, the input applied at once)".into());
+    }
+    notes.push("disturbance: an additive input, it does not enter the Jacobian".into());
+    let w0: Vec<f64> = x0.iter().chain(&z0).copied().collect();
+    let m = nx + nz;
+    // The continuous field F(w) = (f(t, x, u(x, r, z)), ż(x, r, z)).
+    let mut field = |w: &[f64], out: &mut [f64]| {
+        let (x, z) = w.split_at(nx);
+        law.eval(t, x, &r, z, &mut ev);
+        let u: Vec<f64> = ev.stages.iter().map(|s| s.u).collect();
+        plant.derivative(t, x, &u, &mut out[..nx]);
+        out[nx..].copy_from_slice(&ev.zdot[..nz]);
+    };
+    let jacobian = central_difference(&w0, m, &mut field);
+    // The sampled loop's one-period map, as src/sim/sampled.rs runs it.
+    let period = sc.sim.period;
+    let subs = sc.sim.substeps.max(1);
+    let h = period / subs as f64;
+    let integ = sc.sim.ctrl_integrator;
+    let mut splant = sampled_plant(sc)?;
+    let mut ev2 = Eval::for_controller(&*law);
+    let mut rk = Rk4::new(nz.max(1));
+    let mut err: Option<Error> = None;
+    let mut step = |w: &[f64], out: &mut [f64]| {
+        let (x, z) = w.split_at(nx);
+        law.eval(t, x, &r, z, &mut ev2);
+        let u: Vec<f64> = ev2.stages.iter().map(|s| s.u).collect();
+        let mut zz = z.to_vec();
+        if nz > 0 {
+            for i in 0..subs {
+                let ts = t + i as f64 * h;
+                match integ {
+                    CtrlIntegrator::Euler => {
+                        if i > 0 {
+                            law.eval(ts, x, &r, &zz, &mut ev2);
+                        }
+                        for j in 0..nz {
+                            zz[j] += ev2.zdot[j] * h;
+                        }
+                    }
+                    CtrlIntegrator::Rk4 => {
+                        let mut f = |tt: f64, zs: &[f64], dz: &mut [f64]| {
+                            law.eval(tt, x, &r, zs, &mut ev2);
+                            dz.copy_from_slice(&ev2.zdot[..dz.len()]);
+                        };
+                        rk.step(ts, &mut zz, h, &mut f);
+                    }
+                }
+            }
+        }
+        let res = splant.reset(x).and_then(|_| splant.advance(t, period, &u));
+        if let Err(e) = res {
+            err.get_or_insert(e);
+        }
+        out[..nx].copy_from_slice(&splant.state()[..nx]);
+        out[nx..].copy_from_slice(&zz);
+    };
+    let map = central_difference(&w0, m, &mut step);
+    if let Some(e) = err {
+        return Err(e);
+    }
+    if jacobian.iter().chain(map.iter()).any(|v| !v.is_finite()) {
+        return Err(Error::Usage(format!(
+            "{}: the loop's Jacobian has a non-finite entry at the operating point (the law or the plant is not differentiable there)",
+            sc.source
+        )));
+    }
+    notes.push(format!(
+        "sampled map: over one period T = timing.period_s, the input held, the plant's own integrator ({} substeps), the law's states by {} ({} substeps) with the sample and the reference held",
+        subs,
+        match integ {
+            CtrlIntegrator::Euler => "forward Euler",
+            CtrlIntegrator::Rk4 => "RK4",
+        },
+        subs
+    ));
+    Ok(Linearization {
+        jacobian,
+        map,
+        period,
+        point: w0,
+        states: state_names(n, &*law),
+        controller: law.name(),
+        notes,
+    })
+}
+
+/// The plant the sampled map advances: the scenario's analytic model of its true arm (a
+/// rapier scenario's too, see [`linearize`]).
+fn sampled_plant(sc: &Scenario) -> Result<Box<dyn Plant>> {
+    Ok(match AnalyticModel::for_arm(&sc.true_arm) {
+        AnalyticModel::FourState => Box::new(sc.analytic_plant()),
+        AnalyticModel::Chain => Box::new(sc.chain_plant()?),
+    })
+}
+
+/// Central differences of `g: R^m → R^m` at `w0` (column k with step [`STEP`]·max(1, |w0_k|)).
+fn central_difference(w0: &[f64], m: usize, g: &mut dyn FnMut(&[f64], &mut [f64])) -> DMatrix<f64> {
+    let mut jac = DMatrix::<f64>::zeros(m, m);
+    let (mut fp, mut fm) = (vec![0.0; m], vec![0.0; m]);
+    let mut w = w0.to_vec();
+    for k in 0..m {
+        let h = STEP * w0[k].abs().max(1.0);
+        w[k] = w0[k] + h;
+        g(&w, &mut fp);
+        w[k] = w0[k] - h;
+        g(&w, &mut fm);
+        w[k] = w0[k];
+        for i in 0..m {
+            jac[(i, k)] = (fp[i] - fm[i]) / (2.0 * h);
+        }
+    }
+    jac
+}
+
+/// The state names: per stage y, ẏ, θ, θ̇ (the stage's number appended for N > 1), then the
+/// law's states by its documented layout (z1, z2 the surfaces' integrators, η and vo the SMD's
+/// states, w1, w2 the super-twisting terms, i and w the PID's integral and derivative filter),
+/// or z1…zk for a law whose layout this module does not know.
+pub fn state_names(n: usize, law: &dyn Controller) -> Vec<String> {
+    let tag = |j: usize| {
+        if n > 1 {
+            (j + 1).to_string()
+        } else {
+            String::new()
+        }
+    };
+    let mut v = Vec::new();
+    for j in 0..n {
+        for s in ["y", "ẏ", "θ", "θ̇"] {
+            v.push(format!("{s}{}", tag(j)));
+        }
+    }
+    let nz = law.n_states();
+    let ismc = ["z1", "z2", "η", "vo"];
+    let layout: Option<Vec<String>> = match law.name().as_str() {
+        "barrier_ismc" | "classical_ismc" if nz == 4 => {
+            Some(ismc.iter().map(|s| s.to_string()).collect())
+        }
+        "super_twisting" if nz == 6 => Some(
+            ismc.iter()
+                .chain(&["w1", "w2"])
+                .map(|s| s.to_string())
+                .collect(),
+        ),
+        "vector_ismc" | "decentralized_ismc" if nz == 4 * n => Some(
+            (0..n)
+                .flat_map(|j| ismc.iter().map(move |s| format!("{s}_{}", j + 1)))
+                .collect(),
+        ),
+        "pid" if nz == 2 => Some(vec!["i".into(), "w".into()]),
+        _ => None,
+    };
+    v.extend(layout.unwrap_or_else(|| (1..=nz).map(|k| format!("z{k}")).collect()));
+    v
+}
+
+/// The eigenvalues of `a` with their participation factors, the least stable first (largest
+/// real part for a continuous Jacobian, largest modulus for a map with period `period`), ties
+/// by the larger imaginary part.
+fn modes(a: &DMatrix<f64>, period: Option<f64>) -> Vec<Mode> {
+    let ev = a.clone().complex_eigenvalues();
+    let ac = a.map(|v| Complex::new(v, 0.0));
+    let at = ac.transpose();
+    let mut out: Vec<Mode> = ev
+        .iter()
+        .map(|&l| {
+            let v = inverse_iteration(&ac, l);
+            let u = inverse_iteration(&at, l);
+            let p: Vec<f64> = u
+                .iter()
+                .zip(v.iter())
+                .map(|(a, b)| (a * b).norm())
+                .collect();
+            let sum: f64 = p.iter().sum();
+            let participation = if sum > 0.0 && sum.is_finite() {
+                p.iter().map(|x| x / sum).collect()
+            } else {
+                vec![0.0; p.len()]
+            };
+            let rate = match period {
+                None => Some(l),
+                Some(t) => (l.norm() > 0.0).then(|| l.ln() / t),
+            };
+            Mode {
+                value: l,
+                rate,
+                participation,
+            }
+        })
+        .collect();
+    let key = |m: &Mode| match period {
+        None => m.value.re,
+        Some(_) => m.value.norm(),
+    };
+    out.sort_by(|a, b| {
+        key(b)
+            .total_cmp(&key(a))
+            .then(b.value.im.total_cmp(&a.value.im))
+    });
+    out
+}
+
+/// An eigenvector of `a` for the eigenvalue `l`, by three steps of inverse iteration on
+/// a − (l + δ)I (δ = 1e-10·(1 + |l|), so that the shifted matrix is invertible), normalized to
+/// unit length.
+fn inverse_iteration(a: &DMatrix<Complex<f64>>, l: Complex<f64>) -> DVector<Complex<f64>> {
+    let m = a.nrows();
+    let d = 1e-10 * (1.0 + l.norm());
+    let shift = l + Complex::new(d, d);
+    let mut b = a.clone();
+    for i in 0..m {
+        b[(i, i)] -= shift;
+    }
+    let lu = b.lu();
+    let mut v = DVector::from_element(m, Complex::new(1.0, 0.3) / (m as f64).sqrt());
+    for _ in 0..3 {
+        let Some(w) = lu.solve(&v) else { break };
+        let norm = w.norm();
+        if !(norm.is_finite() && norm > 0.0) {
+            break;
+        }
+        v = w / Complex::new(norm, 0.0);
+    }
+    v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The participation factors of a diagonal matrix put each eigenvalue in its own state
+    /// (exactly, up to round-off of the inverse iteration: 1e-9).
+    #[test]
+    fn participation_of_a_diagonal_system_is_its_own_state() {
+        let a = DMatrix::from_diagonal(&DVector::from_vec(vec![-1.0, -5.0, 2.0]));
+        let m = modes(&a, None);
+        assert_eq!(m[0].value.re, 2.0);
+        assert!((m[0].participation[2] - 1.0).abs() < 1e-9, "{:?}", m[0]);
+        assert!((m[2].participation[1] - 1.0).abs() < 1e-9, "{:?}", m[2]);
+    }
+
+    /// A lightly damped oscillator [[0, 1], [−ω², −2ζω]]: eigenvalues −ζω ± iω√(1−ζ²), the
+    /// frequency and damping read back (1e-12: eigenvalue round-off of a 2×2).
+    #[test]
+    fn frequency_and_damping_of_an_oscillator() {
+        let (w, z) = (30.0, 0.05);
+        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -w * w, -2.0 * z * w]);
+        let m = &modes(&a, None)[0];
+        assert!((m.damping().unwrap() - z).abs() < 1e-12);
+        let fd = w * (1.0 - z * z).sqrt() / std::f64::consts::TAU;
+        assert!((m.freq_hz().unwrap() - fd).abs() < 1e-12);
+        // Both states take part equally in an oscillator's mode (|u_i v_i| equal: 1e-9).
+        assert!(
+            (m.participation[0] - 0.5).abs() < 1e-9,
+            "{:?}",
+            m.participation
+        );
+    }
+
+    #[test]
+    fn vary_parses_and_refuses() {
+        let v = Vary::parse("timing.period_s=1e-5..3e-5:5").unwrap();
+        assert_eq!(v.field, "timing.period_s");
+        assert_eq!(v.values.len(), 5);
+        assert_eq!(v.values[4], 3e-5);
+        assert_eq!(Vary::parse("a=0..1").unwrap().values.len(), 11);
+        for bad in ["a", "a=1", "a=0..1:1", "a=x..1", "=0..1", "a=1..1"] {
+            assert!(Vary::parse(bad).is_err(), "{bad}");
+        }
+    }
+}
