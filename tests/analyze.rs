@@ -1,0 +1,252 @@
+//! The linear analysis of a scenario's closed loop (`src/analysis/`, `docs/ANALYSIS.md`)
+//! against analytic values and independent constructions, and against what the simulator does.
+
+use std::path::Path;
+
+use flexarm::analysis::{analyze, linearize, Axis, Form, Options, Vary};
+use flexarm::control::Lqr;
+use flexarm::model::State;
+use flexarm::scenario::{ControllerSpec, Scenario};
+use nalgebra::{DMatrix, Matrix4};
+
+fn scenario(rel: &str) -> Scenario {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(rel);
+    Scenario::from_file(&p).unwrap_or_else(|e| panic!("{rel}: {e}"))
+}
+
+fn set(sc: Scenario, field: &str, v: impl Into<toml::Value>) -> Scenario {
+    sc.set(field, v.into())
+        .unwrap_or_else(|e| panic!("{field}: {e}"))
+}
+
+/// The paper's scenario (Table 2 gains, continuous coupling) at rest: the least stable pair is
+/// +1.01 ± 29.4i s⁻¹ (`docs/CONTROLLER.md` §8, pinned independently by
+/// `tests/nlink_control.rs` with its own difference quotient; 1 %: the digits the finding is
+/// stated to), and the SMD's η lives alone at −ko·γo = −1e5 s⁻¹ (paper Table 2: ko = 1000,
+/// γo = 100; to 1e-5 relative: its coupling to the rest of the loop moves it by ~1e-3 s⁻¹).
+#[test]
+fn paper_gains_unstable_pair_and_the_smd_eigenvalue() {
+    let a = analyze(&scenario("paper_sine.toml"), &Options::default()).unwrap();
+    assert_eq!(a.form, Form::Continuous);
+    assert!(!a.stable());
+    let p = &a.points[0];
+    let c = p.critical(Form::Continuous).value;
+    assert!(
+        (c.re - 1.01).abs() < 0.0101 && (c.im.abs() - 29.4).abs() < 0.294,
+        "least stable: {c}"
+    );
+    let smd = p
+        .continuous
+        .iter()
+        .min_by(|x, y| x.value.re.total_cmp(&y.value.re))
+        .unwrap();
+    assert!(
+        (smd.value.re + 1e5).abs() < 1.0 && smd.value.im == 0.0,
+        "fastest: {}",
+        smd.value
+    );
+    // The fastest mode is the SMD's η: participation ≥ 0.99 (the rows of the other states
+    // reach η only through u, 1e-5 of its own rate).
+    let eta = a.states.iter().position(|s| s == "η").unwrap();
+    assert!(smd.participation[eta] > 0.99, "{:?}", smd.participation);
+    // The barrier is linearized inside its band, and the report says so.
+    assert!(a.notes.iter().any(|n| n.contains("inside its band")));
+}
+
+/// The sampled map with forward-Euler controller states: the SMD's eigenvalue is
+/// μ = 1 − T·ko·γo (η̇ = ko atan(γo (u − η)), ∂η̇/∂η = −ko γo), so it leaves the unit circle
+/// through −1 at T = 2/(ko γo) = 2e-5 s (`docs/CONTROLLER.md`, the SMD's stability limit).
+/// λ2 = 1 so that the slow loop is stable and the SMD is what crosses.
+#[test]
+fn forward_euler_smd_leaves_the_unit_circle_at_2e5_s() {
+    let mut sc = scenario("paper_sine.toml");
+    for (f, v) in [
+        ("timing.coupling", toml::Value::from("sampled")),
+        ("timing.controller_integrator", "euler".into()),
+        ("timing.allow_unstable_step", true.into()),
+        ("controller.gains.lambda2", 1.0.into()),
+        ("timing.duration_s", 0.03.into()),
+        ("output.record_every_s", 3e-4.into()),
+    ] {
+        sc = set(sc, f, v);
+    }
+    let vary = Vary::parse("timing.period_s=1e-5..3e-5:5").unwrap();
+    let a = analyze(
+        &sc,
+        &Options {
+            vary: Some(vary),
+            along: None,
+        },
+    )
+    .unwrap();
+    assert_eq!(a.form, Form::Sampled);
+    assert_eq!(a.axis, Axis::Field("timing.period_s".into()));
+    // At each T, one μ is 1 − T·1e5 (to 1e-4: the plant's coupling into η's row is O(T)·1e-3).
+    for p in &a.points {
+        let want = 1.0 - p.at * 1e5;
+        let best = p
+            .sampled
+            .iter()
+            .map(|m| (m.value.re - want).hypot(m.value.im))
+            .fold(f64::INFINITY, f64::min);
+        assert!(best < 1e-4, "T = {}: nearest μ is {best} from {want}", p.at);
+    }
+    let c = a.first_crossing().expect("a crossing");
+    assert!(c.to_unstable);
+    // The margin |1 − T·1e5| − 1 is linear in T on either side of 2e-5 s, so the interpolated
+    // crossing is exact up to the other modes' O(1e-8) share of the margin: 1e-3 relative.
+    assert!((c.at - 2e-5).abs() < 2e-8, "crossing at {}", c.at);
+    let m = a.points[c.point].critical(Form::Sampled);
+    let eta = a.states.iter().position(|s| s == "η").unwrap();
+    assert!(m.value.re < -0.99 && m.participation[eta] > 0.99, "{m:?}");
+}
+
+/// LQR on the 4-state model: the continuous loop's eigenvalues are those of A − B K, with A and
+/// B built here from the plant's own derivative (an affine map in x and u, so unit
+/// differences are exact) and K the law's CARE gain; 1e-6 relative: the central difference's
+/// round-off on a Jacobian whose entries reach 1e3 s⁻¹.
+#[test]
+fn lqr_eigenvalues_are_those_of_a_minus_bk() {
+    let sc = scenario("lqr_sine.toml");
+    let lin = linearize(&sc, 0.0, false).unwrap();
+    assert_eq!(lin.jacobian.nrows(), 4, "the LQR has no internal states");
+    let ControllerSpec::Lqr(spec) = &sc.spec.controller else {
+        panic!("lqr_sine's law is the LQR")
+    };
+    let k = Lqr::new(
+        spec.weights,
+        sc.nominal_params().coefficients(),
+        spec.feedforward,
+    )
+    .unwrap()
+    .gain();
+    let plant = sc.analytic_plant();
+    let f = |x: [f64; 4], u: f64| plant.derivative_with_tl(&State::from(x), u, 0.0);
+    let f0 = f([0.0; 4], 0.0);
+    let mut a = Matrix4::zeros();
+    for j in 0..4 {
+        let mut x = [0.0; 4];
+        x[j] = 1.0;
+        let d = f(x, 0.0) - f0;
+        for i in 0..4 {
+            a[(i, j)] = d[i];
+        }
+    }
+    let bcol = f([0.0; 4], 1.0) - f0;
+    let mut acl = DMatrix::<f64>::zeros(4, 4);
+    for i in 0..4 {
+        for j in 0..4 {
+            acl[(i, j)] = a[(i, j)] - bcol[i] * k[j];
+        }
+    }
+    let mut want: Vec<_> = acl.complex_eigenvalues().iter().copied().collect();
+    let mut got: Vec<_> = lin.jacobian.complex_eigenvalues().iter().copied().collect();
+    let key = |c: &nalgebra::Complex<f64>| (c.re, c.im);
+    want.sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap());
+    got.sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap());
+    for (g, w) in got.iter().zip(&want) {
+        assert!((g - w).norm() < 1e-6 * w.norm().max(1.0), "{g} vs {w}");
+    }
+    let a = analyze(&sc, &Options::default()).unwrap();
+    assert!(a.stable());
+}
+
+/// A −20 % stiffness run that diverges in simulation is linearly unstable, and one that tracks
+/// is not: the vertical 4-stage chain with stiffness ×0.8 under the vector barrier ISMC with
+/// the paper's λ2 = 0.01 diverges within 2 s (`docs/NLINK.md` §3: at 1.6 s) and has an
+/// eigenvalue outside the unit circle at rest; motor PD on the same arm tracks the 2 s and has
+/// none. 2 s runs: about a second each.
+#[test]
+fn a_diverging_stiffness_run_is_linearly_unstable_and_a_tracking_one_is_not() {
+    let base = set(
+        scenario("nlink/track_sine_chain4_vertical_ks0.8.toml"),
+        "timing.duration_s",
+        2.0,
+    );
+    let paper = set(base.clone(), "controller.gains.lambda2", 0.01);
+    let mut pd_table = toml::Table::new();
+    pd_table.insert("kind".into(), "motor_pd".into());
+    let pd = set(base, "controller", toml::Value::Table(pd_table));
+    for (sc, law, diverges) in [(paper, "vector, λ2 = 0.01", true), (pd, "motor PD", false)] {
+        let run = sc.run(&mut |_| {}).unwrap();
+        assert_eq!(run.stopped.is_some(), diverges, "{law}: {:?}", run.stopped);
+        let a = analyze(&sc, &Options::default()).unwrap();
+        assert_eq!(
+            a.stable(),
+            !diverges,
+            "{law}: margin {}",
+            a.points[0].margin(a.form)
+        );
+    }
+}
+
+/// The vector law with λ2 = 1 on the 2DSFL at stiffness ×0.8 diverges in simulation
+/// (`docs/NLINK.md` §3) yet is linearly stable at rest and at frozen points along its
+/// reference: its divergence is the barrier's band (s2 driven to ε2), not a mode of the loop
+/// linearized inside the band. Pinned so that the finding stays true: margin below −2 s⁻¹ in
+/// the map's continuous equivalent (it is −2.37 s⁻¹).
+#[test]
+fn the_2dsfl_stiffness_divergence_is_not_a_linear_mode() {
+    let sc = scenario("nlink/track_sine_2dsfl_ks0.8.toml");
+    for along in [None, Some(3)] {
+        let a = analyze(&sc, &Options { vary: None, along }).unwrap();
+        for p in &a.points {
+            let m = p.critical(Form::Sampled);
+            let rate = m.rate.unwrap();
+            assert!(rate.re < -2.0, "{along:?} at {}: {rate}", p.at);
+        }
+    }
+}
+
+/// The outputs: three files, the CSV with one row per eigenvalue and form, no NaN.
+#[test]
+fn writes_the_three_files() {
+    let dir = std::env::temp_dir().join(format!("flexarm-analyze-{}", std::process::id()));
+    let sc = scenario("paper_sine.toml");
+    let a = analyze(
+        &sc,
+        &Options {
+            vary: Some(Vary::parse("controller.gains.lambda2=0.01..1:4").unwrap()),
+            along: None,
+        },
+    )
+    .unwrap();
+    let files = a.write(&dir).unwrap();
+    assert_eq!(files, ["eigenvalues.csv", "locus.png", "analysis.md"]);
+    let csv = std::fs::read_to_string(dir.join("eigenvalues.csv")).unwrap();
+    // 4 points × 2 forms × 8 eigenvalues (4 plant + 4 law states), and the header.
+    assert_eq!(csv.lines().count(), 1 + 4 * 2 * 8);
+    assert!(!csv.to_lowercase().contains("nan"));
+    let md = std::fs::read_to_string(dir.join("analysis.md")).unwrap();
+    // λ2 = 0.01 unstable, λ2 = 1 stable (tests/nlink_control.rs): a crossing to stable.
+    assert!(md.contains("becomes **stable**"), "{md}");
+    let c = a.first_crossing().unwrap();
+    assert!(!c.to_unstable && c.at > 0.01 && c.at < 1.0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Bad input: a clear error, no panic.
+#[test]
+fn refuses_bad_input() {
+    let sc = scenario("paper_sine.toml");
+    let e = analyze(
+        &sc,
+        &Options {
+            vary: Some(Vary::parse("plant.no_such_field=0..1:3").unwrap()),
+            along: None,
+        },
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("no_such_field"), "{e}");
+    let e = analyze(
+        &sc,
+        &Options {
+            vary: Some(Vary::parse("plant.stiffness_scale=0.8..1.2:3").unwrap()),
+            along: Some(2),
+        },
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("--along"), "{e}");
+}
