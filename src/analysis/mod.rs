@@ -104,7 +104,11 @@ impl Vary {
             return Err(bad("no FIELD"));
         }
         let values = (0..steps)
-            .map(|i| a + (b - a) * i as f64 / (steps - 1) as f64)
+            .map(|i| {
+                // a(1 − f) + b f: FROM and TO exactly at the ends.
+                let f = i as f64 / (steps - 1) as f64;
+                a * (1.0 - f) + b * f
+            })
             .collect();
         Ok(Vary { field, values })
     }
