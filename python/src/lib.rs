@@ -21,6 +21,7 @@ use flexarm::reference::RefSample;
 use flexarm::scenario::{PlantKind, Scenario as RsScenario};
 use flexarm::Experiment;
 
+mod analyze;
 mod env;
 
 pyo3::create_exception!(
@@ -1070,6 +1071,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::BuiltinLaw>()?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(linearize, m)?)?;
+    m.add_function(wrap_pyfunction!(analyze::analyze, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(rollout, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;

@@ -1,0 +1,98 @@
+//! `flexarm.analyze`: the linear analysis of a scenario's closed loop (`src/analysis/`,
+//! `docs/ANALYSIS.md`), the same function as `flexarm analyze`.
+
+use std::path::PathBuf;
+
+use numpy::{Complex64, PyArray1, PyArray2, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyString};
+
+use flexarm::analysis::{analyze as rs_analyze, Axis, Form, Options, Vary};
+
+use crate::{bad, err, Scenario};
+
+/// analyze(scenario, vary=None, along=None, out=None) -> dict: the scenario's closed loop
+/// (plant, law and the law's states) linearized at rest, as the continuous loop's ODE
+/// (eigenvalues λ in 1/s, stable when Re λ < 0) and as the sampled loop's one-period map at
+/// timing.period_s (eigenvalues μ, stable when |μ| < 1).
+///
+/// - vary: "FIELD=FROM..TO[:STEPS]" (as `flexarm analyze --vary`), or (field, values) with a
+///   sequence of numbers: one linearization at rest per value.
+/// - along: N frozen points along the reference (t = i·duration/N) instead of at rest.
+/// - out: a folder to write eigenvalues.csv, locus.png and analysis.md into.
+///
+/// Returns a dict: "at" (the field's values, the frozen times, or [0.0] at rest), "continuous"
+/// and "sampled" (complex arrays, one row per point, the least stable eigenvalue first),
+/// "states" (the state names), "form" (the scenario's coupling, which decides), "stable",
+/// "margin" (per point: max Re λ, or max |μ| − 1), "crossing" (the field value or time where the
+/// margin first crosses zero, or None), "report" (analysis.md's text) and "notes" (what the
+/// linear model leaves out).
+#[pyfunction]
+#[pyo3(signature = (scenario, vary=None, along=None, out=None))]
+pub fn analyze<'py>(
+    py: Python<'py>,
+    scenario: &Scenario,
+    vary: Option<&Bound<'py, PyAny>>,
+    along: Option<usize>,
+    out: Option<PathBuf>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let vary = match vary {
+        None => None,
+        Some(v) if v.is_instance_of::<PyString>() => {
+            Some(Vary::parse(&v.extract::<String>()?).map_err(err)?)
+        }
+        Some(v) => {
+            let (field, values): (String, Vec<f64>) = v.extract().map_err(|_| {
+                bad("analyze(vary=...): give \"FIELD=FROM..TO[:STEPS]\" or (field, [values])")
+            })?;
+            if values.is_empty() || values.iter().any(|x| !x.is_finite()) {
+                return Err(bad(format!(
+                    "analyze(vary=('{field}', ...)): give at least one finite value"
+                )));
+            }
+            Some(Vary { field, values })
+        }
+    };
+    let sc = scenario.inner.clone();
+    let opts = Options { vary, along };
+    let a = py.detach(|| rs_analyze(&sc, &opts)).map_err(err)?;
+    if let Some(dir) = &out {
+        py.detach(|| a.write(dir)).map_err(err)?;
+    }
+    let rows = a.points.len();
+    let m = a.points[0].continuous.len();
+    let table = |f: Form| -> PyResult<Bound<'py, PyArray2<Complex64>>> {
+        let flat: Vec<Complex64> = a
+            .points
+            .iter()
+            .flat_map(|p| {
+                p.modes(f)
+                    .iter()
+                    .map(|e| Complex64::new(e.value.re, e.value.im))
+            })
+            .collect();
+        PyArray1::from_vec(py, flat).reshape([rows, m])
+    };
+    let d = PyDict::new(py);
+    let at: Vec<f64> = a.points.iter().map(|p| p.at).collect();
+    d.set_item("at", PyArray1::from_vec(py, at))?;
+    d.set_item("continuous", table(Form::Continuous)?)?;
+    d.set_item("sampled", table(Form::Sampled)?)?;
+    d.set_item("states", a.states.clone())?;
+    d.set_item("form", a.form.name())?;
+    d.set_item("stable", a.stable())?;
+    let margin: Vec<f64> = a.points.iter().map(|p| p.margin(a.form)).collect();
+    d.set_item("margin", PyArray1::from_vec(py, margin))?;
+    d.set_item("crossing", a.first_crossing().map(|c| c.at))?;
+    d.set_item(
+        "axis",
+        match &a.axis {
+            Axis::Rest => "rest".to_string(),
+            Axis::Field(f) => f.clone(),
+            Axis::Time => "t_s".to_string(),
+        },
+    )?;
+    d.set_item("report", a.markdown())?;
+    d.set_item("notes", a.notes.clone())?;
+    Ok(d)
+}
