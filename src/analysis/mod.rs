@@ -15,9 +15,10 @@
 //! ([`crate::plant::OdePlant::derivative`], [`crate::plant::Plant::advance`],
 //! [`crate::control::Controller::eval`]), never a hand copy of the equations: column k is
 //! (G(w + h_k e_k) − G(w − h_k e_k)) / (2 h_k) with h_k = [`STEP`]·max(1, |w_k|). The
-//! truncation error is O(h²) (1e-14 relative on these smooth fields), the round-off about
-//! ε·|G|/h ≈ 1e-9·|G|: for the SMD's rows (|∂F/∂w| ≈ 1e5 s⁻¹) a few 1e-4 s⁻¹, far below every
-//! margin this analysis reports.
+//! truncation error is O(h²) on the smooth terms; the barrier −λ s/(ε − |s|) is odd in s, so
+//! its difference is −λ/(ε − |δs|), 1e-5 relative off its slope −λ/ε for ε = 0.01; the
+//! round-off is about ε_mach·|G|/h ≈ 1e-9·|G|: for the SMD's rows (|∂F/∂w| ≈ 1e5 s⁻¹) a few
+//! 1e-4 s⁻¹. All far below every margin this analysis reports (`docs/ANALYSIS.md`).
 //!
 //! What the linear model leaves out, and says so in its notes: saturation (the unsaturated law
 //! is linearized; a point where the input is at its limit is flagged), a barrier law's clamp
