@@ -250,3 +250,20 @@ fn refuses_bad_input() {
     .unwrap_err();
     assert!(e.to_string().contains("--along"), "{e}");
 }
+
+/// An open loop's rigid-body mode sits on the boundary (μ = 1 up to round-off, 1e-15): the
+/// verdict is marginal, not unstable; a law that switches by sign(s) has no linearization and
+/// is refused with the fix.
+#[test]
+fn open_loop_is_marginal_and_a_sign_law_is_refused() {
+    use flexarm::analysis::Verdict;
+    let a = analyze(&scenario("openloop_sine.toml"), &Options::default()).unwrap();
+    assert_eq!(
+        a.overall(),
+        Verdict::Marginal,
+        "{}",
+        a.points[0].margin(a.form)
+    );
+    let e = analyze(&scenario("ismc_sign_sine.toml"), &Options::default()).unwrap_err();
+    assert!(e.to_string().contains("boundary_layer"), "{e}");
+}

@@ -24,6 +24,7 @@ use crate::{bad, err, Scenario};
 /// Returns a dict: "at" (the field's values, the frozen times, or [0.0] at rest), "continuous"
 /// and "sampled" (complex arrays, one row per point, the least stable eigenvalue first),
 /// "states" (the state names), "form" (the scenario's coupling, which decides), "stable",
+/// "verdict" ("stable", "marginal": a mode within 1e-4 1/s of the boundary, or "unstable"),
 /// "margin" (per point: max Re λ, or max |μ| − 1), "crossing" (the field value or time where the
 /// margin first crosses zero, or None), "report" (analysis.md's text) and "notes" (what the
 /// linear model leaves out).
@@ -81,6 +82,7 @@ pub fn analyze<'py>(
     d.set_item("states", a.states.clone())?;
     d.set_item("form", a.form.name())?;
     d.set_item("stable", a.stable())?;
+    d.set_item("verdict", a.overall().name())?;
     let margin: Vec<f64> = a.points.iter().map(|p| p.margin(a.form)).collect();
     d.set_item("margin", PyArray1::from_vec(py, margin))?;
     d.set_item("crossing", a.first_crossing().map(|c| c.at))?;

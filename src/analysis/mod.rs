@@ -37,13 +37,14 @@ use std::path::Path;
 
 use nalgebra::{Complex, DMatrix, DVector};
 
+use crate::control::Switching;
 use crate::control::{Controller, Eval};
 use crate::error::{Error, Result};
 use crate::numerics::Rk4;
 use crate::plant::{OdePlant, Plant};
 use crate::reference::RefSample;
 use crate::scenario::factory::AnalyticModel;
-use crate::scenario::{Integrator, PlantKind, Scenario};
+use crate::scenario::{ControllerSpec, Integrator, PlantKind, Scenario};
 use crate::sim::{Coupling, CtrlIntegrator};
 
 /// Relative step of the central differences (see the module doc).
@@ -51,6 +52,30 @@ pub const STEP: f64 = 1e-7;
 
 /// A participation share below this is not listed among a mode's states.
 pub const SHARE_SHOWN: f64 = 0.1;
+
+/// A mode whose rate is within this of the boundary (1/s) is on it: an open loop's rigid-body
+/// mode (λ = 0, μ = 1) comes out at ±1e-15 from round-off, and no stable loop analysed here has
+/// a margin this small (the slowest, motor PD on the vertical chain, has −0.08 1/s).
+pub const MARGINAL_RATE: f64 = 1e-4;
+
+/// The stability verdict at one point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    Stable,
+    /// A mode on the boundary within [`MARGINAL_RATE`] (an integrator, a rigid-body mode).
+    Marginal,
+    Unstable,
+}
+
+impl Verdict {
+    pub fn name(self) -> &'static str {
+        match self {
+            Verdict::Stable => "stable",
+            Verdict::Marginal => "marginal",
+            Verdict::Unstable => "unstable",
+        }
+    }
+}
 
 /// What to analyze besides the point at rest.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -214,6 +239,15 @@ impl Point {
     pub fn margin(&self, form: Form) -> f64 {
         self.critical(form).margin(form)
     }
+
+    /// The band around the boundary within which a mode counts as on it ([`Verdict::Marginal`]):
+    /// [`MARGINAL_RATE`] in 1/s, i.e. T·[`MARGINAL_RATE`] in |μ| − 1 for the map.
+    pub fn marginal_band(&self, form: Form) -> f64 {
+        match form {
+            Form::Continuous => MARGINAL_RATE,
+            Form::Sampled => MARGINAL_RATE * self.period,
+        }
+    }
 }
 
 /// What the points are laid along.
@@ -273,9 +307,37 @@ impl Analysis {
         })
     }
 
-    /// Whether every point is stable in the deciding form.
+    /// Whether every point is stable in the deciding form (every margin below
+    /// −[`Point::marginal_band`]).
     pub fn stable(&self) -> bool {
-        self.points.iter().all(|p| p.margin(self.form) < 0.0)
+        self.points
+            .iter()
+            .all(|p| p.margin(self.form) < -p.marginal_band(self.form))
+    }
+
+    /// The verdict over every point: unstable if any point is, else marginal if any is.
+    pub fn overall(&self) -> Verdict {
+        let v: Vec<Verdict> = (0..self.points.len()).map(|i| self.verdict(i)).collect();
+        if v.contains(&Verdict::Unstable) {
+            Verdict::Unstable
+        } else if v.contains(&Verdict::Marginal) {
+            Verdict::Marginal
+        } else {
+            Verdict::Stable
+        }
+    }
+
+    /// The verdict at point `i`.
+    pub fn verdict(&self, i: usize) -> Verdict {
+        let p = &self.points[i];
+        let (m, band) = (p.margin(self.form), p.marginal_band(self.form));
+        if m < -band {
+            Verdict::Stable
+        } else if m <= band {
+            Verdict::Marginal
+        } else {
+            Verdict::Unstable
+        }
     }
 
     /// Writes `eigenvalues.csv`, `locus.png` and `analysis.md` into `dir` (each atomically);
@@ -328,7 +390,7 @@ impl Analysis {
                         opt(m.rate.map(|r| r.im)),
                         opt(m.freq_hz()),
                         opt(m.damping()),
-                        m.margin(form) < 0.0,
+                        m.margin(form) < -p.marginal_band(form),
                         csv_field(&states.join(" "))
                     );
                 }
@@ -357,22 +419,27 @@ impl Analysis {
             Axis::Field(name) => format!("{name} = {}", fmt(p.at)),
             Axis::Time => format!("frozen at t = {} s", fmt(p.at)),
         };
+        let verdicts: Vec<Verdict> = (0..self.points.len()).map(|i| self.verdict(i)).collect();
+        let all = |v: Verdict| verdicts.iter().all(|&x| x == v);
         s += &format!(
             "**{}**",
-            if self.stable() {
+            if all(Verdict::Stable) {
                 "Stable at every point."
-            } else if self.points.iter().all(|p| p.margin(f) >= 0.0) {
+            } else if all(Verdict::Unstable) {
                 "Unstable at every point."
+            } else if all(Verdict::Marginal) {
+                "Marginal at every point: a mode on the boundary (within 1e-4 1/s), such as an open loop's rigid-body mode."
             } else {
-                "Stable at some points, unstable at others."
+                "The verdict changes along the axis."
             }
         );
-        s += "\n\n| point | margin | least stable mode | freq (Hz) | damping | states |\n|---|---|---|---|---|---|\n";
-        for p in &self.points {
+        s += "\n\n| point | verdict | margin | least stable mode | freq (Hz) | damping | states |\n|---|---|---|---|---|---|---|\n";
+        for (p, v) in self.points.iter().zip(&verdicts) {
             let m = p.critical(f);
             s += &format!(
-                "| {} | {} | {} | {} | {} | {} |\n",
+                "| {} | {} | {} | {} | {} | {} | {} |\n",
                 at(p),
+                v.name(),
                 fmt_margin(m.margin(f), f),
                 fmt_mode(m, f),
                 m.freq_hz().map(|x| format!("{x:.3}")).unwrap_or_default(),
@@ -380,7 +447,7 @@ impl Analysis {
                 states_text(m, &self.states)
             );
         }
-        s += "\nMargin: the largest Re λ (s⁻¹) of the continuous loop, or the largest |μ| − 1 of the sampled map; negative is stable.\n";
+        s += "\nMargin: the largest Re λ (s⁻¹) of the continuous loop, or the largest |μ| − 1 of the sampled map; negative is stable, within 1e-4 s⁻¹ of zero (T·1e-4 for the map) marginal.\n";
         if let Some(c) = self.first_crossing() {
             let p = &self.points[c.point];
             let m = p.critical(f);
@@ -457,11 +524,12 @@ fn fmt_mode(m: &Mode, f: Form) -> String {
                 .rate
                 .map(|r| format!(" (ln μ/T = {:.4} ± {:.4}i s⁻¹)", r.re, r.im.abs()))
                 .unwrap_or_default();
+            // No '|' here: the text goes into Markdown table cells.
             format!(
-                "|μ| = {:.8}, μ = {:.8} ± {:.8}i{r}",
-                v.norm(),
+                "μ = {:.8} ± {:.8}i, modulus {:.8}{r}",
                 v.re,
-                v.im.abs()
+                v.im.abs(),
+                v.norm()
             )
         }
     }
@@ -599,6 +667,22 @@ pub fn linearize(sc: &Scenario, t: f64, along: bool) -> Result<Linearization> {
             law.name()
         )));
     }
+    let not_smooth = match &sc.spec.controller {
+        ControllerSpec::ClassicalIsmc(c) if c.switching == Switching::Sign => Some(
+            "switching = \"sign\" is not differentiable at s = 0 (sign(s)); set controller.switching = \"boundary_layer\" for a law the analysis can linearize",
+        ),
+        ControllerSpec::SuperTwisting(_) => Some(
+            "the super-twisting terms |s|^½ sign(s) and sign(s) have no derivative at s = 0",
+        ),
+        _ => None,
+    };
+    if let Some(why) = not_smooth {
+        return Err(Error::Usage(format!(
+            "{}: controller '{}': {why}; a linear analysis does not apply",
+            sc.source,
+            law.name()
+        )));
+    }
     let n = sc.n_stages();
     let nx = 4 * n;
     let nz = law.n_states();
@@ -701,8 +785,8 @@ pub fn linearize(sc: &Scenario, t: f64, along: bool) -> Result<Linearization> {
                         if i > 0 {
                             law.eval(ts, x, &r, &zz, &mut ev2);
                         }
-                        for j in 0..nz {
-                            zz[j] += ev2.zdot[j] * h;
+                        for (zj, dj) in zz.iter_mut().zip(&ev2.zdot[..nz]) {
+                            *zj += dj * h;
                         }
                     }
                     CtrlIntegrator::Rk4 => {

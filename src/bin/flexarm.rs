@@ -791,7 +791,7 @@ fn run_analyze(
     println!(
         "{}: {} ({} loop), margin {:+.4e}; written: {}",
         sc.spec.name,
-        if a.stable() { "stable" } else { "unstable" },
+        a.overall().name(),
         a.form.name(),
         a.points
             .iter()
