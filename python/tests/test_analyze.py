@@ -26,7 +26,7 @@ def test_lqr_continuous_eigenvalues_equal_eig_of_a_minus_bk():
     got = _sorted(res["continuous"][0])
     assert got.shape == (4,), res["states"]
     np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6)
-    assert res["stable"] and res["form"] == "continuous"
+    assert res["stable"] and res["verdict"] == "stable" and res["form"] == "continuous"
     assert res["states"] == ["y", "ẏ", "θ", "θ̇"]
 
 
