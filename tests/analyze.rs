@@ -267,3 +267,34 @@ fn open_loop_is_marginal_and_a_sign_law_is_refused() {
     let e = analyze(&scenario("ismc_sign_sine.toml"), &Options::default()).unwrap_err();
     assert!(e.to_string().contains("boundary_layer"), "{e}");
 }
+
+/// The command: `flexarm analyze` writes the folder and exits 0 on an unstable loop (a
+/// result); a bad `--vary` exits 2 with the fix and writes nothing.
+#[test]
+fn the_command_writes_the_folder_and_refuses_bad_input() {
+    let dir = std::env::temp_dir().join(format!("flexarm-analyze-cli-{}", std::process::id()));
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_flexarm"))
+            .args(args)
+            .arg("-o")
+            .arg(&dir)
+            .output()
+            .unwrap()
+    };
+    let o = run(&["analyze", "paper_sine"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("unstable"));
+    for f in ["eigenvalues.csv", "locus.png", "analysis.md"] {
+        assert!(dir.join("paper_sine").join(f).is_file(), "{f}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+    let o = run(&[
+        "analyze",
+        "paper_sine",
+        "--vary",
+        "controller.gains.lambda2",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("FIELD=FROM..TO"));
+    assert!(!dir.exists());
+}
