@@ -304,6 +304,8 @@ pub struct Episode {
     episode: u64,
     ended: bool,
     stop_reason: Option<String>,
+    /// The input of the step being taken (V or A per stage), kept to avoid allocating per step.
+    u: Vec<f64>,
 }
 
 impl Episode {
@@ -322,6 +324,7 @@ impl Episode {
             &task.scenario.references,
             &task.scenario.sim,
         )?;
+        let n = task.n_stages();
         let mut ep = Episode {
             task,
             draws,
@@ -331,6 +334,7 @@ impl Episode {
             episode: 0,
             ended: true,
             stop_reason: None,
+            u: vec![0.0; n],
         };
         // Check the draws' fields once, with a draw of seed 0, so that a misspelt field fails
         // here and not at some later reset.
@@ -407,19 +411,11 @@ impl Episode {
                 "the episode has ended: call reset() before stepping again".into(),
             ));
         }
-        let mut u = [0.0; 16];
-        let mut uv = Vec::new();
-        let u: &mut [f64] = if n <= 16 {
-            &mut u[..n]
-        } else {
-            uv.resize(n, 0.0);
-            &mut uv
-        };
-        for ((u, a), lim) in u.iter_mut().zip(action).zip(self.task.limits()) {
+        for ((u, a), lim) in self.u.iter_mut().zip(action).zip(self.task.limits()) {
             *u = a.clamp(-1.0, 1.0) * lim;
         }
         let k = self.stepper.tick();
-        if let Err(e) = self.stepper.step(u) {
+        if let Err(e) = self.stepper.step(&self.u) {
             self.ended = true;
             self.stop_reason = Some(e.to_string());
             return Ok(Transition {
