@@ -1,9 +1,11 @@
-//! The linear analysis of a scenario's closed loop (`src/analysis/`, `docs/ANALYSIS.md`)
-//! against analytic values and independent constructions, and against what the simulator does.
+//! The linear analysis of a scenario's closed loop (`src/analysis/`, `docs/ANALYSIS.md`) and the
+//! band rule of the barrier laws (`src/analysis/bands.rs`, `docs/NLINK.md` §3) against analytic
+//! values, closed forms and independent constructions, and against what the simulator does with
+//! them.
 
 use std::path::Path;
 
-use flexarm::analysis::{analyze, linearize, Axis, Form, Options, Vary};
+use flexarm::analysis::{analyze, bands, e3_gain, linearize, Axis, BandRule, Form, Options, Vary};
 use flexarm::control::Lqr;
 use flexarm::model::State;
 use flexarm::scenario::{ControllerSpec, Scenario};
@@ -296,5 +298,213 @@ fn the_command_writes_the_folder_and_refuses_bad_input() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("FIELD=FROM..TO"));
+    assert!(!dir.exists());
+}
+
+// The band rule.
+
+/// ‖h‖₁ of s/(s² + 7s + 12) (paper Table 2: c3 = 12, c4 = 7; poles −3, −4): h(t) = 4e^{−4t} −
+/// 3e^{−3t} changes sign once, at e^{−t} = 3/4, and integrates to 0, so ‖h‖₁ = 2[(3/4)³ −
+/// (3/4)⁴] = 0.2109375 s (1e-7: the rule's trapezoid sum, 2e5 steps). A complex pair (c3 = 25,
+/// c4 = 2: h = e^{−t}(cos 4.9t − sin 4.9t/4.9)) is checked against a direct sum of |h| on a
+/// 1e-6 s grid (1e-5: that sum's own error, dt·|h(0)|/2 and its kinks).
+#[test]
+fn e3_gain_is_the_l1_norm_of_the_motor_loops_response() {
+    let exact = 2.0 * (0.75f64.powi(3) - 0.75f64.powi(4));
+    assert!(
+        (e3_gain(12.0, 7.0) - exact).abs() < 1e-7,
+        "{}",
+        e3_gain(12.0, 7.0)
+    );
+    let w = 24f64.sqrt();
+    let dt = 1e-6;
+    let direct: f64 = (0..40_000_000)
+        .map(|i| {
+            let t = i as f64 * dt;
+            ((-t).exp() * ((w * t).cos() - (w * t).sin() / w)).abs() * dt
+        })
+        .sum();
+    assert!(
+        (e3_gain(25.0, 2.0) - direct).abs() < 1e-5,
+        "{} vs {direct}",
+        e3_gain(25.0, 2.0)
+    );
+}
+
+/// On the SRV02 (one stage, no gravity, no flex damping in the paper's model) the deflection
+/// the reference needs is α = Jarm ẍd/K, so a spring error δ adds Δÿ = δ K α/Jarm = δ ẍd to the
+/// link and Δα̈ = δ K α (1/Jarm + 1/Jeq) to the deflection: D1 = δ max|ẍd| and D2 =
+/// D1 (1 + Jarm/Jeq). Checked against the reference's own samples and the lumped parameters
+/// (1e-9 relative: the plant's derivative and the RNEA round-off).
+#[test]
+fn srv02_perturbations_are_the_reference_acceleration_times_delta() {
+    let sc = set(scenario("paper_sine.toml"), "timing.duration_s", 5.0);
+    let rule = BandRule::default();
+    let b = bands(&sc, &rule).unwrap();
+    let points = b.points;
+    let max_acc = (0..points)
+        .map(|i| {
+            let t = 5.0 * i as f64 / (points - 1) as f64;
+            sc.references[0].sample(t).xd_ddot.abs()
+        })
+        .fold(0.0, f64::max);
+    let s = &b.stages[0];
+    let d1 = rule.delta * max_acc;
+    assert!(
+        (s.d1_spring - d1).abs() < 1e-9 * d1,
+        "{} vs {d1}",
+        s.d1_spring
+    );
+    let p = sc.true_params();
+    let d2 = d1 * (1.0 + p.jarm / p.jeq);
+    assert!((s.d2 - d2).abs() < 1e-9 * d2, "{} vs {d2}", s.d2);
+    // The rule only widens: λ = max(λ°, D) at ρ = ½, with the slope λ/ε of the scenario's law.
+    for (lam, eps, lam0, eps0, d) in [
+        (
+            s.gains.lambda1,
+            s.gains.eps1,
+            s.given.lambda1,
+            s.given.eps1,
+            s.d1,
+        ),
+        (
+            s.gains.lambda2,
+            s.gains.eps2,
+            s.given.lambda2,
+            s.given.eps2,
+            s.d2,
+        ),
+    ] {
+        assert_eq!(lam, lam0.max(d));
+        assert!((lam / eps - lam0 / eps0).abs() < 1e-9 * lam0 / eps0);
+    }
+}
+
+/// The rule's gains hold what the λ2 = 1 law cannot: on the 2DSFL with the true springs ×0.8
+/// the λ2 = 1 law's s2 escapes its band at 0.38 s (`docs/NLINK.md` §3), where the rule's
+/// motor-loop perturbation D2 peaks; the gains `--bands 0.2` gives for the nominal scenario
+/// keep every |s| inside its band over the first second and track (max |e1| after 0.5 s below
+/// 0.2°: the rule's bands cost accuracy, 0.07° over 10 s). 1 s runs, about a second each.
+#[test]
+fn band_rule_holds_the_2dsfl_at_0p8_where_lambda2_1_escapes() {
+    let nominal = scenario("nlink/track_sine_2dsfl.toml");
+    let b = bands(&nominal, &BandRule::default()).unwrap();
+    let peak = &b.stages[0];
+    assert!(
+        (peak.d2_t - 0.38).abs() < 0.01,
+        "stage 1's D2 peaks at {} s",
+        peak.d2_t
+    );
+    let g = b.envelope();
+    let soft = set(
+        scenario("nlink/track_sine_2dsfl_ks0.8.toml"),
+        "timing.duration_s",
+        1.0,
+    );
+    let run = soft.run(&mut |_| {}).unwrap();
+    assert!(run.metrics.barrier_escapes > 0, "λ2 = 1 no longer escapes");
+    let mut ruled = soft;
+    for (k, v) in [
+        ("lambda1", g.lambda1),
+        ("eps1", g.eps1),
+        ("lambda2", g.lambda2),
+        ("eps2", g.eps2),
+    ] {
+        ruled = set(ruled, &format!("controller.gains.{k}"), v);
+    }
+    let run = ruled.run(&mut |_| {}).unwrap();
+    let m = &run.metrics;
+    assert!(run.stopped.is_none(), "{:?}", run.stopped);
+    assert_eq!(m.barrier_escapes, 0);
+    assert!(m.max_abs_s2_ratio.unwrap() < 1.0 && m.max_abs_s1_ratio.unwrap() < 1.0);
+    let e = m.max_abs_e1_deg_after.unwrap();
+    assert!(e < 0.2, "max |e1| after 0.5 s: {e}°");
+}
+
+/// Bad input is refused with the fix: a law without bands, and δ outside (0, 1).
+#[test]
+fn band_rule_refuses_a_law_without_bands_and_a_bad_delta() {
+    let lqr = scenario("lqr_sine.toml");
+    let e = bands(&lqr, &BandRule::default()).unwrap_err().to_string();
+    assert!(
+        e.contains("barrier law") && e.contains("controller.kind"),
+        "{e}"
+    );
+    let sc = scenario("nlink/track_sine_2dsfl.toml");
+    for delta in [0.0, 1.0, -0.2, f64::NAN] {
+        let e = bands(
+            &sc,
+            &BandRule {
+                delta,
+                ..BandRule::default()
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("(0, 1)"), "{delta}: {e}");
+    }
+}
+
+/// `vector_ismc_bands` of `scenarios/compare/compare_nlink.toml` is the rule's output, not a
+/// tuning: each of its λ1, ε1, λ2, ε2 is the largest the rule gives over the set's nominal
+/// scenarios (2DSFL sine and square, vertical chain), rounded up to four significant digits
+/// (so at most 1e-3 above it).
+#[test]
+fn compare_nlink_bands_entry_is_the_rule_over_its_arms() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("scenarios/compare/compare_nlink.toml")).unwrap();
+    let set: toml::Table = toml::from_str(&text).unwrap();
+    let entry = set["controllers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c.get("label").and_then(|l| l.as_str()) == Some("vector_ismc_bands"))
+        .expect("the entry")
+        .get("gains")
+        .unwrap()
+        .clone();
+    let mut want = [0.0f64; 4];
+    for rel in [
+        "nlink/track_sine_2dsfl.toml",
+        "nlink/track_square_2dsfl.toml",
+        "nlink/track_sine_chain4_vertical.toml",
+    ] {
+        let g = bands(&scenario(rel), &BandRule::default())
+            .unwrap()
+            .envelope();
+        for (w, v) in want.iter_mut().zip([g.lambda1, g.eps1, g.lambda2, g.eps2]) {
+            *w = w.max(v);
+        }
+    }
+    for (k, w) in ["lambda1", "eps1", "lambda2", "eps2"].iter().zip(want) {
+        let v = entry[*k].as_float().unwrap();
+        assert!(v >= w && v <= w * (1.0 + 1e-3), "{k}: entry {v}, rule {w}");
+    }
+}
+
+/// `flexarm analyze --bands 0.2` writes bands.md beside the analysis and prints the gains; a
+/// δ outside (0, 1) exits 2 with the fix and writes nothing.
+#[test]
+fn the_command_writes_bands_md_and_refuses_a_bad_delta() {
+    let dir = std::env::temp_dir().join(format!("flexarm-bands-cli-{}", std::process::id()));
+    let run = |delta: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_flexarm"))
+            .args(["analyze", "nlink/track_sine_2dsfl", "--bands", delta, "-o"])
+            .arg(&dir)
+            .output()
+            .unwrap()
+    };
+    let o = run("0.2");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("lambda2 = "));
+    let md = std::fs::read_to_string(dir.join("track_sine_2dsfl/bands.md")).unwrap();
+    assert!(
+        md.contains("[controller.gains]") && !md.contains("NaN"),
+        "{md}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+    let o = run("1.5");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("(0, 1)"));
     assert!(!dir.exists());
 }

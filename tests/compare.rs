@@ -267,7 +267,7 @@ fn compare_command_line_and_its_errors() {
 
 /// `flexarm compare scenarios/compare/compare_nlink.toml` (a set file as the only argument) runs
 /// the N-stage set: every controller on every chain scenario, the labels the file gives
-/// (`vector_ismc_table2` next to `vector_ismc`), one run folder per label, and no NaN in the
+/// (`vector_ismc_table2` and `vector_ismc_bands` next to `vector_ismc`), one run folder per label, and no NaN in the
 /// tables (0.02 s horizon, no plots).
 #[test]
 fn compare_takes_the_n_stage_set_file_as_its_argument() {
@@ -292,6 +292,7 @@ fn compare_takes_the_n_stage_set_file_as_its_argument() {
     for label in [
         "vector_ismc_table2",
         "vector_ismc",
+        "vector_ismc_bands",
         "decentralized_ismc",
         "motor_pd",
         "decoupled_lqr",
@@ -311,7 +312,7 @@ fn compare_takes_the_n_stage_set_file_as_its_argument() {
     let all = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
     assert_eq!(
         all.lines().count(),
-        1 + 9 * 5,
+        1 + 9 * 6,
         "one row per scenario and controller"
     );
     assert!(!all.contains("NaN"));

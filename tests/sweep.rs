@@ -618,7 +618,8 @@ fn slurm_commands_of_the_doc_merge_to_the_unsharded_run() {
 
 /// Every shipped sweep file passes the checks that run before any case (every axis value and
 /// corner resolved on its base), with the case count its comment states: 10 × 5 × 2 × 2 × 2,
-/// 4 × 4 × 2, 3 controllers × 64 draws, 10 × 3, 2 × 2 × 6, 2,000 draws and 5 × 4.
+/// 4 × 4 × 2, 3 controllers × 64 draws, 11 × 2 × 2 twice, 10 × 3, 2 × 2 × 6, 2,000 draws and
+/// 5 × 4.
 #[test]
 fn shipped_sweep_files_pass_their_checks() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sweeps");
@@ -637,6 +638,8 @@ fn shipped_sweep_files_pass_their_checks() {
             ("breaking_point".to_string(), 400),
             ("breaking_point_rapier".to_string(), 32),
             ("monte_carlo".to_string(), 192),
+            ("nlink_stiffness_2dsfl".to_string(), 44),
+            ("nlink_stiffness_chain4".to_string(), 44),
             ("period_controller".to_string(), 30),
             ("rig_sensors".to_string(), 44),
             ("short_cases".to_string(), 2000),

@@ -43,6 +43,7 @@ from ._native import (
     linearize,
     rollout,
     run,
+    stiffness_bands,
     sweep,
 )
 
@@ -59,5 +60,6 @@ __all__ = [
     "linearize",
     "rollout",
     "run",
+    "stiffness_bands",
     "sweep",
 ]

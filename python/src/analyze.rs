@@ -7,7 +7,7 @@ use numpy::{Complex64, PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
-use flexarm::analysis::{analyze as rs_analyze, Axis, Form, Options, Vary};
+use flexarm::analysis::{analyze as rs_analyze, bands, Axis, BandRule, Form, Options, Vary};
 
 use crate::{bad, err, Scenario};
 
@@ -96,5 +96,58 @@ pub fn analyze<'py>(
     )?;
     d.set_item("report", a.markdown())?;
     d.set_item("notes", a.notes.clone())?;
+    Ok(d)
+}
+
+/// stiffness_bands(scenario, delta=0.2, fill=0.5) -> dict: the bands a barrier law needs to
+/// hold a ±delta error of every spring (`docs/NLINK.md` §3, the same rule as
+/// `flexarm analyze --bands`), from the nominal model along the scenario's reference.
+///
+/// The rule keeps each loop's slope λ/ε of the scenario's law and makes λ at least the worst
+/// perturbation D of its surface, so that D fills at most `fill` of the band: λ = max(λ°,
+/// D (1 − fill)/fill), ε = λ/(λ°/ε°).
+///
+/// Returns per stage (numpy arrays, SI): "d2" (max |Δα̈|, rad/s²), "d1_spring" (max |Δÿ|,
+/// rad/s²), "d1" (with the motor loop's error, rad/s²), "lambda1", "eps1", "lambda2", "eps2";
+/// "g" (max ‖∂ÿ/∂α‖∞, 1/s²), "gains" (one dict for every stage, the largest of each, ready for
+/// `scenario.set("controller.gains", ...)`), "linear_stable" (the rule presumes the loop is
+/// stable at rest) and "report" (bands.md's text). Raises FlexarmError for a law without
+/// bands or a delta outside (0, 1).
+#[pyfunction]
+#[pyo3(signature = (scenario, delta=0.2, fill=0.5))]
+pub fn stiffness_bands<'py>(
+    py: Python<'py>,
+    scenario: &Scenario,
+    delta: f64,
+    fill: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let sc = scenario.inner.clone();
+    let rule = BandRule {
+        delta,
+        fill,
+        ..BandRule::default()
+    };
+    let b = py.detach(|| bands(&sc, &rule)).map_err(err)?;
+    let d = PyDict::new(py);
+    let col = |f: &dyn Fn(&flexarm::analysis::StageBands) -> f64| {
+        PyArray1::from_vec(py, b.stages.iter().map(f).collect())
+    };
+    d.set_item("d2", col(&|s| s.d2))?;
+    d.set_item("d1_spring", col(&|s| s.d1_spring))?;
+    d.set_item("d1", col(&|s| s.d1))?;
+    d.set_item("lambda1", col(&|s| s.gains.lambda1))?;
+    d.set_item("eps1", col(&|s| s.gains.eps1))?;
+    d.set_item("lambda2", col(&|s| s.gains.lambda2))?;
+    d.set_item("eps2", col(&|s| s.gains.eps2))?;
+    d.set_item("g", b.stages[0].g)?;
+    let e = b.envelope();
+    let gains = PyDict::new(py);
+    gains.set_item("lambda1", e.lambda1)?;
+    gains.set_item("eps1", e.eps1)?;
+    gains.set_item("lambda2", e.lambda2)?;
+    gains.set_item("eps2", e.eps2)?;
+    d.set_item("gains", gains)?;
+    d.set_item("linear_stable", b.linear_stable)?;
+    d.set_item("report", b.markdown())?;
     Ok(d)
 }

@@ -3,9 +3,13 @@
 import numpy as np
 import pytest
 
+from pathlib import Path
+
 import flexarm
 
 control = pytest.importorskip("control")
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _sorted(e):
@@ -49,3 +53,28 @@ def test_bad_vary_raises():
     sc = flexarm.Scenario.builtin("paper_sine")
     with pytest.raises(flexarm.FlexarmError, match="FIELD=FROM..TO"):
         flexarm.analyze(sc, vary="lambda2")
+
+
+def test_stiffness_bands_hold_the_soft_2dsfl_and_refuse_bad_input():
+    """flexarm.stiffness_bands on the nominal 2DSFL sine: the one-set gains are the largest of
+    the per-stage ones, each loop keeps its slope λ/ε = 100 1/s (1e-9: one division), and with
+    them the arm with its springs ×0.8 keeps |s| inside its bands over the first second, where
+    the scenario's own λ2 = 1 escapes (docs/NLINK.md §3). A law without bands and a delta
+    outside (0, 1) raise."""
+    nominal = flexarm.Scenario.builtin("nlink/track_sine_2dsfl")
+    b = flexarm.stiffness_bands(nominal, delta=0.2)
+    g = b["gains"]
+    assert g["lambda2"] == max(b["lambda2"]) and g["eps1"] == max(b["eps1"])
+    np.testing.assert_allclose(b["lambda1"] / b["eps1"], 100.0, rtol=1e-9)
+    np.testing.assert_allclose(b["lambda2"] / b["eps2"], 100.0, rtol=1e-9)
+    assert b["linear_stable"] and "controller.gains" in b["report"]
+    soft = flexarm.Scenario.load(str(ROOT / "scenarios/nlink/track_sine_2dsfl_ks0.8.toml"))
+    soft.set("timing.duration_s", 1.0)
+    assert flexarm.run(soft).metrics["barrier_escapes"] > 0
+    ruled = flexarm.run(soft.set("controller.gains", dict(g)))
+    assert ruled.completed and ruled.metrics["barrier_escapes"] == 0
+    assert ruled.metrics["max_abs_s2_ratio"] < 1.0
+    with pytest.raises(flexarm.FlexarmError, match="barrier law"):
+        flexarm.stiffness_bands(flexarm.Scenario.builtin("lqr_sine"))
+    with pytest.raises(flexarm.FlexarmError, match=r"\(0, 1\)"):
+        flexarm.stiffness_bands(nominal, delta=1.5)

@@ -31,9 +31,11 @@
 //! right eigenvector, u the left one, both by inverse iteration on J − λI with complex
 //! arithmetic): unit-free, unlike the eigenvector's own entries (rad beside V/s).
 
+mod bands;
 mod linearize;
 mod plot;
 
+pub use bands::{bands, e3_gain, BandRule, Bands, StageBands, UNSTABLE_NOTE};
 use linearize::modes;
 pub use linearize::{linearize, state_names, Linearization};
 

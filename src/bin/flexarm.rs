@@ -286,13 +286,15 @@ Method: central differences of the code's own plant and law (relative step 1e-7;
 Writes <out>/<name>/ (default results/analyze/<name>/ when --out is left at its default):
   eigenvalues.csv  one row per eigenvalue, form and point: value, modulus, continuous-time rate (ln(mu)/T for the map), frequency (Hz), damping ratio, stable, and the states it lives in (participation factors >= 0.1; states y, ydot, theta, thetadot per stage, then the law's: z1, z2, eta, vo for the ISMC laws);
   locus.png        the eigenvalues at each point coloured from the first value to the last, the imaginary axis and the unit circle drawn;
-  analysis.md      stable or not, the margin, the least stable mode at each point, the first crossing and its mode, every eigenvalue at the first point, what the linear model assumes.
+  analysis.md      stable or not, the margin, the least stable mode at each point, the first crossing and its mode, every eigenvalue at the first point, what the linear model assumes;
+  bands.md         with --bands DELTA (a barrier law): the bands eps1, eps2 and gains lambda1, lambda2 that hold a +-DELTA stiffness error by the rule of docs/NLINK.md section 3 (each loop's slope lambda/eps kept, lambda >= the worst perturbation D along the reference, computed on the nominal model), per stage and as one [controller.gains] table.
 
 Examples:
   flexarm analyze scenarios/paper_sine.toml
   flexarm analyze scenarios/paper_sine.toml --vary controller.gains.lambda2=0.01..1:12
   flexarm analyze scenarios/nlink/track_sine_2dsfl.toml --vary plant.stiffness_scale=0.7..1.3:13
   flexarm analyze lqr_sine --along 5
+  flexarm analyze scenarios/nlink/track_sine_chain4_vertical.toml --bands 0.2
 
 Exit codes: 0 written (an unstable loop is a result); 1 I/O failure; 2 bad input (scenario, field, range)."
     )]
@@ -305,6 +307,10 @@ Exit codes: 0 written (an unstable loop is a result); 1 I/O failure; 2 bad input
         /// Linearize at N frozen points along the reference instead of at rest.
         #[arg(long, value_name = "N", conflicts_with = "vary")]
         along: Option<usize>,
+        /// Also size the barrier law's bands for a ±DELTA stiffness error (0.2 for ±20 %) by
+        /// the rule of docs/NLINK.md §3, from the nominal model along the reference: bands.md.
+        #[arg(long, value_name = "DELTA")]
+        bands: Option<f64>,
     },
     /// Parameter sweeps and Monte Carlo studies of one scenario (a sweep file, TOML).
     #[command(
@@ -486,9 +492,17 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
         scenario,
         vary,
         along,
+        bands,
     }) = &cli.command
     {
-        return run_analyze(scenario, vary.as_deref(), *along, &arms, &cli.common);
+        return run_analyze(
+            scenario,
+            vary.as_deref(),
+            *along,
+            *bands,
+            &arms,
+            &cli.common,
+        );
     }
     if let Some(Command::Sweep(args)) = &cli.command {
         return run_sweep(args, &arms, &cli.common);

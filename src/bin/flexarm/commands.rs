@@ -172,10 +172,11 @@ pub(super) fn run_analyze(
     scenario: &str,
     vary: Option<&str>,
     along: Option<usize>,
+    bands: Option<f64>,
     arms: &Arc<ArmCache>,
     common: &Common,
 ) -> Result<ExitCode> {
-    use flexarm::analysis::{analyze, Options, Vary};
+    use flexarm::analysis::{analyze, BandRule, Options, Vary};
     let path = std::path::Path::new(scenario);
     let sc = if path.exists() {
         Scenario::from_file_in(path, arms)?
@@ -191,6 +192,18 @@ pub(super) fn run_analyze(
         along,
     };
     let a = analyze(&sc, &opts)?;
+    // The band rule before anything is written, so that a refused --bands writes nothing.
+    let rule = bands
+        .map(|delta| {
+            flexarm::analysis::bands(
+                &sc,
+                &BandRule {
+                    delta,
+                    ..BandRule::default()
+                },
+            )
+        })
+        .transpose()?;
     let base = if common.out == std::path::Path::new("results") {
         common.out.join("analyze")
     } else {
@@ -198,6 +211,23 @@ pub(super) fn run_analyze(
     };
     let dir = base.join(&sc.spec.name);
     a.write(&dir)?;
+    if let Some(b) = &rule {
+        let path = dir.join("bands.md");
+        flexarm::report::write_atomic(&path, b.markdown().as_bytes())?;
+        println!(
+            "{}: bands for ±{} stiffness: {}; written: {}",
+            sc.spec.name,
+            delta_pct(b.rule.delta),
+            b.summary(),
+            path.display()
+        );
+        if !b.linear_stable {
+            eprintln!(
+                "note: {}",
+                flexarm::analysis::UNSTABLE_NOTE.trim().replace("**", "")
+            );
+        }
+    }
     println!(
         "{}: {} ({} loop), margin {:+.4e}; written: {}",
         sc.spec.name,
@@ -417,4 +447,9 @@ pub(super) fn run_and_report(
     } else {
         ExitCode::SUCCESS
     })
+}
+
+/// δ as a percentage for messages ("20 %").
+fn delta_pct(delta: f64) -> String {
+    format!("{} %", 100.0 * delta)
 }
