@@ -358,26 +358,35 @@ fn srv02_perturbations_are_the_reference_acceleration_times_delta() {
     let p = sc.true_params();
     let d2 = d1 * (1.0 + p.jarm / p.jeq);
     assert!((s.d2 - d2).abs() < 1e-9 * d2, "{} vs {d2}", s.d2);
-    // The rule only widens: λ = max(λ°, D) at ρ = ½, with the slope λ/ε of the scenario's law.
+    // The rule only widens: λ = max(λ°, D) at ρ = ½, with the slope λ/ε of the scenario's law;
+    // D2 the closed form above, D1 = D1,spring + G ‖h‖₁ ρ ε2 with ‖h‖₁ = 0.2109375 s (Table 2's
+    // c3, c4; 1e-7 relative: the rule's quadrature of ‖h‖₁).
+    let d1_total = d1 + b.g * exact_h1() * rule.fill * s.gains.eps2;
     for (lam, eps, lam0, eps0, d) in [
         (
             s.gains.lambda1,
             s.gains.eps1,
             s.given.lambda1,
             s.given.eps1,
-            s.d1,
+            d1_total,
         ),
         (
             s.gains.lambda2,
             s.gains.eps2,
             s.given.lambda2,
             s.given.eps2,
-            s.d2,
+            d2,
         ),
     ] {
-        assert_eq!(lam, lam0.max(d));
+        let want = lam0.max(d);
+        assert!((lam - want).abs() < 1e-7 * want, "λ {lam} vs {want}");
         assert!((lam / eps - lam0 / eps0).abs() < 1e-9 * lam0 / eps0);
     }
+}
+
+/// ‖h‖₁ of s/(s² + 7s + 12), in closed form (`e3_gain_is_the_l1_norm_of_the_motor_loops_response`).
+fn exact_h1() -> f64 {
+    2.0 * (0.75f64.powi(3) - 0.75f64.powi(4))
 }
 
 /// The rule's gains hold what the λ2 = 1 law cannot: on the 2DSFL with the true springs ×0.8

@@ -139,7 +139,7 @@ pub fn stiffness_bands<'py>(
     d.set_item("eps1", col(&|s| s.gains.eps1))?;
     d.set_item("lambda2", col(&|s| s.gains.lambda2))?;
     d.set_item("eps2", col(&|s| s.gains.eps2))?;
-    d.set_item("g", b.stages[0].g)?;
+    d.set_item("g", b.g)?;
     let e = b.envelope();
     let gains = PyDict::new(py);
     gains.set_item("lambda1", e.lambda1)?;

@@ -32,12 +32,12 @@ use std::fmt::Write as _;
 
 use nalgebra::Complex;
 
+use super::linearize::ode_plant;
 use super::set_number;
 use crate::control::BarrierIsmcGains;
 use crate::dynamics::{ChainModel, ControlModel};
 use crate::error::{Error, Result};
 use crate::plant::OdePlant;
-use crate::scenario::factory::AnalyticModel;
 use crate::scenario::{ControllerSpec, Scenario};
 
 /// The rule's two choices; everything else comes from the scenario.
@@ -74,8 +74,6 @@ pub struct StageBands {
     /// D2 = max |Δα̈j| (rad/s²) and its time (s).
     pub d2: f64,
     pub d2_t: f64,
-    /// G = max_t ‖∂ÿ/∂α‖∞ over the rows (1/s²), the same for every stage.
-    pub g: f64,
     /// ‖h‖₁ of s/(s² + c4 s + c3) (s).
     pub h1: f64,
     /// D1 = d1_spring + G · max over stages i of ‖h_i‖₁ ρ ε2,i (rad/s²).
@@ -90,6 +88,8 @@ pub struct Bands {
     pub scenario: String,
     pub rule: BandRule,
     pub stages: Vec<StageBands>,
+    /// G = max_t ‖∂ÿ/∂α‖∞ over the rows (1/s²): how the links feel the deflection error.
+    pub g: f64,
     /// How many reference points the maxima are taken over.
     pub points: usize,
     /// Whether the scenario's loop is linearly stable at rest ([`super::analyze`]): the rule
@@ -150,7 +150,7 @@ impl Bands {
                 b.d2_t,
                 b.d1_spring,
                 b.d1_spring_t,
-                b.g,
+                self.g,
                 b.h1,
                 b.d1,
                 b.gains.lambda1,
@@ -240,11 +240,7 @@ fn law_gains(sc: &Scenario) -> Result<Vec<BarrierIsmcGains>> {
 
 /// The analytic plant of `sc`'s arm with its springs ×`scale` (the URDF's nominal at 1).
 fn plant_at(sc: &Scenario, scale: f64) -> Result<Box<dyn OdePlant>> {
-    let case = set_number(sc, "plant.stiffness_scale", scale)?;
-    Ok(match AnalyticModel::for_arm(&case.true_arm) {
-        AnalyticModel::FourState => Box::new(case.analytic_plant()),
-        AnalyticModel::Chain => Box::new(case.chain_plant()?),
-    })
+    ode_plant(&set_number(sc, "plant.stiffness_scale", scale)?)
 }
 
 /// The rule (module doc) for `sc`'s law, arm and reference.
@@ -355,7 +351,6 @@ pub fn bands(sc: &Scenario, rule: &BandRule) -> Result<Bands> {
                 d1_spring_t: d1[j].1,
                 d2: d2[j].0,
                 d2_t: d2[j].1,
-                g,
                 h1,
                 d1: d1_total,
                 gains,
@@ -364,6 +359,7 @@ pub fn bands(sc: &Scenario, rule: &BandRule) -> Result<Bands> {
         .collect();
     let linear_stable = super::analyze(sc, &super::Options::default())?.stable();
     Ok(Bands {
+        g,
         linear_stable,
         scenario: sc.spec.name.clone(),
         rule: *rule,

@@ -9,7 +9,7 @@ use crate::control::Switching;
 use crate::control::{Controller, Eval};
 use crate::error::{Error, Result};
 use crate::numerics::Rk4;
-use crate::plant::{OdePlant, Plant};
+use crate::plant::OdePlant;
 use crate::reference::RefSample;
 use crate::scenario::factory::AnalyticModel;
 use crate::scenario::{ControllerSpec, PlantKind, Scenario};
@@ -30,8 +30,9 @@ pub struct Linearization {
     pub notes: Vec<String>,
 }
 
-/// The scenario's ODE plant (its analytic model of the true arm).
-fn ode_plant(sc: &Scenario) -> Result<Box<dyn OdePlant>> {
+/// The scenario's ODE plant (its analytic model of the true arm; a rapier scenario's too, see
+/// [`linearize`]): the continuous field's and, advanced over a period, the sampled map's.
+pub(super) fn ode_plant(sc: &Scenario) -> Result<Box<dyn OdePlant>> {
     Ok(match AnalyticModel::for_arm(&sc.true_arm) {
         AnalyticModel::FourState => Box::new(sc.analytic_plant()),
         AnalyticModel::Chain => Box::new(sc.chain_plant()?),
@@ -151,7 +152,7 @@ pub fn linearize(sc: &Scenario, t: f64, along: bool) -> Result<Linearization> {
     let subs = sc.sim.substeps.max(1);
     let h = period / subs as f64;
     let integ = sc.sim.ctrl_integrator;
-    let mut splant = sampled_plant(sc)?;
+    let mut splant = ode_plant(sc)?;
     let mut ev2 = Eval::for_controller(&*law);
     let mut rk = Rk4::new(nz.max(1));
     let mut err: Option<Error> = None;
@@ -216,15 +217,6 @@ pub fn linearize(sc: &Scenario, t: f64, along: bool) -> Result<Linearization> {
         states: state_names(n, &*law),
         controller: law.name(),
         notes,
-    })
-}
-
-/// The plant the sampled map advances: the scenario's analytic model of its true arm (a
-/// rapier scenario's too, see [`linearize`]).
-fn sampled_plant(sc: &Scenario) -> Result<Box<dyn Plant>> {
-    Ok(match AnalyticModel::for_arm(&sc.true_arm) {
-        AnalyticModel::FourState => Box::new(sc.analytic_plant()),
-        AnalyticModel::Chain => Box::new(sc.chain_plant()?),
     })
 }
 
